@@ -1,0 +1,63 @@
+/**
+ * Boundary adapter between SI/firmware units (float) and the portable core
+ * (fixed point). Floats are allowed here and nowhere else on the step path.
+ * Compiled into the firmware app and into the cffi module alike, so the
+ * simulation quantizes exactly as the vehicle does.
+ */
+#ifndef FF_ADAPTER_H
+#define FF_ADAPTER_H
+
+#include "ff_core.h"
+
+/**
+ * Every tunable of the maneuver in SI-ish units, as the firmware params and
+ * the Python tools name them (see host_tools/names.py). Ranges are enforced
+ * by ffAdapterConfigFromParams, which returns the ffError_t of the first bad
+ * field.
+ */
+typedef struct {
+  uint8_t strategy;          /* ffStrategy_t */
+  float approachPitch_deg;   /* nose-down pitch flown into the wall [deg] */
+  float approachThrust;      /* thrust command during the approach [0..65535] */
+  float approachDuration_s;  /* approach longer than this aborts [s] */
+  float impactAcc_g;         /* impact detector threshold [g] */
+  float armDelay_s;          /* detector disarmed for this long after start [s] */
+  float kp;                  /* PD proportional gain, paper units [N/rad] */
+  float kd;                  /* PD derivative gain, paper units [N s/rad] */
+  float pdFullScale_N;       /* PD output mapped to full flap thrust [N] */
+  float flapThrustMax;       /* rear motor ratio at full PD output [0..1] */
+  float thetaRef_deg;        /* perch reference, paper angle [deg] */
+  float legAngle_deg;        /* leg line vs body -x: theta = 90 + pitch - legAngle [deg] */
+  float perchRate_dps;       /* |d(theta)/dt| below this counts as settled [deg/s] */
+  float perchBand_deg;       /* |theta - thetaRef| below this counts as settled [deg] */
+  float perchHold_s;         /* settled this long -> perched [s] */
+  float flipTimeout_s;       /* longest flip phase [s] */
+  float flapTimeout_s;       /* longest flap phase [s] */
+  float stuckTime_s;         /* a sensor unchanged this long is a fault [s] */
+  float clipTime_s;          /* a sensor pinned at its clip limit this long is a fault [s] */
+} ffParams_t;
+
+/** The paper's defaults (kp = 0.1, kd = 1.5, approach 30 deg at 52000). */
+void ffAdapterParamsDefault(ffParams_t *params);
+
+/**
+ * Range-check params and convert them to the core's fixed-point config.
+ * Returns FF_OK or the ffError_t of the first bad field (NaN and infinities
+ * are bad); config is written only on FF_OK.
+ */
+int ffAdapterConfigFromParams(const ffParams_t *params, ffConfig_t *config);
+
+/**
+ * Convert one firmware sample to the core's input. acc [g], gyro [deg/s],
+ * roll/pitch [deg]. Values beyond the IMU clip limits saturate at them;
+ * returns false (and writes a sample the core aborts on) when any value is
+ * NaN or infinite.
+ */
+bool ffAdapterSampleFromSi(const float acc_g[3], const float gyro_dps[3],
+                           float roll_deg, float pitch_deg, uint32_t tick,
+                           uint8_t cmd, ffInput_t *in);
+
+/** UQ0.16 motor ratio -> normalized force 0..1 for controlModeForce. */
+float ffAdapterRatioToUnit(uint16_t ratio);
+
+#endif /* FF_ADAPTER_H */

@@ -1,0 +1,162 @@
+/**
+ * flipflap portable core: impact detection, phase machine and the fixed-point
+ * pitch PD thrust loop of the flip-and-flap perching maneuver.
+ *
+ * Portable C11: no floats, no heap, no globals, nothing beyond <stdint.h>,
+ * <stdbool.h> and <stddef.h>. The caller owns every instance (ffCore_t).
+ * The same file is compiled into the Crazyflie app and, through cffi, into
+ * the simulation and the tests, so flight and simulation quantize alike.
+ *
+ * Conventions (see DEVELOPERS.md):
+ *  - QmN in a name or beside a field: signed fixed point with N fraction bits
+ *    (Q16 = Q16.16, one unit = 65536). UQ0.16 is unsigned, 65535 = full.
+ *  - Body frame as the firmware: x forward, y left, z up. acc in g
+ *    (level at rest: z = +1), gyro in deg/s right-handed (gyro.y > 0 is
+ *    nose-down). Estimator pitch in the legacy frame: positive = nose up.
+ *  - The paper's angle theta: angle of the leg line (contact -> CoM) from the
+ *    wall's "up"; theta decreasing = flipping up; 180 deg = hanging.
+ *    With the leg along body x: theta = 90 deg + pitch (nose-up positive).
+ *  - Motors: M1 front-right, M2 rear-right, M3 rear-left, M4 front-left.
+ *
+ * The SI-unit parameter block and float conversions live in ff_adapter.h
+ * (floats are allowed there and nowhere else on the step path).
+ */
+#ifndef FF_CORE_H
+#define FF_CORE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/** Step rate of the core. */
+#define FF_TICK_HZ 100
+
+typedef enum {
+  FF_PHASE_IDLE = 0,
+  FF_PHASE_APPROACH = 1,  /* fly the commanded pitch/thrust; detector armed */
+  FF_PHASE_IMPACT = 2,    /* the tick the impact was detected; motors off */
+  FF_PHASE_FLIP = 3,      /* all motors off, swinging up on the leg */
+  FF_PHASE_FLAP = 4,      /* pitch PD on the rear pair M2+M3 */
+  FF_PHASE_PERCHED = 5,   /* motors off, hanging on the wall */
+  FF_PHASE_ABORT = 6,     /* motors off after a timeout, a fault or a stop */
+  FF_PHASE_COUNT = 7
+} ffPhase_t;
+
+typedef enum {
+  FF_STRATEGY_FLIP = 0,          /* the paper's basic method: cut at impact */
+  FF_STRATEGY_FLIP_AND_FLAP = 1  /* cut at impact, PD braking on the downswing */
+} ffStrategy_t;
+
+/** What the caller must do with the motors this tick. */
+typedef enum {
+  FF_MODE_OFF = 0,       /* all motors off */
+  FF_MODE_ATTITUDE = 1,  /* fly setpointPitchQ16/setpointThrust with the stock controller */
+  FF_MODE_MOTORS = 2     /* drive each motor with motorRatio[] directly */
+} ffMode_t;
+
+/** Commands delivered with a sample. */
+typedef enum {
+  FF_CMD_NONE = 0,
+  FF_CMD_START = 1,  /* idle -> approach; ignored in any other phase */
+  FF_CMD_STOP = 2    /* any active phase -> abort (motors off) */
+} ffCmd_t;
+
+/** Why the core is in FF_PHASE_ABORT. */
+typedef enum {
+  FF_ABORT_NONE = 0,
+  FF_ABORT_STOP = 1,              /* FF_CMD_STOP received */
+  FF_ABORT_APPROACH_TIMEOUT = 2,  /* no impact within the approach duration */
+  FF_ABORT_FLIP_TIMEOUT = 3,      /* no flap trigger / perch within the flip timeout */
+  FF_ABORT_FLAP_TIMEOUT = 4,      /* not perched within the flap timeout */
+  FF_ABORT_SENSOR_STUCK = 5,      /* a sensor value did not change for too long */
+  FF_ABORT_SENSOR_CLIPPED = 6,    /* a value pinned at the clip limit for too long */
+  FF_ABORT_TICK = 7,              /* the sample counter repeated or jumped */
+  FF_ABORT_INPUT = 8,             /* the input was out of range (adapter or core) */
+  FF_ABORT_COUNT = 9
+} ffAbort_t;
+
+/**
+ * Config/params error codes: one per field, so a refusal can name it.
+ * FF_OK is 0; every error is positive.
+ */
+typedef enum {
+  FF_OK = 0,
+  FF_ERR_NULL,
+  FF_ERR_STRATEGY,
+  FF_ERR_APPROACH_PITCH,
+  FF_ERR_APPROACH_THRUST,
+  FF_ERR_APPROACH_DURATION,
+  FF_ERR_IMPACT_ACC,
+  FF_ERR_ARM_DELAY,
+  FF_ERR_KP,
+  FF_ERR_KD,
+  FF_ERR_PD_FULL_SCALE,
+  FF_ERR_FLAP_THRUST_MAX,
+  FF_ERR_THETA_REF,
+  FF_ERR_LEG_ANGLE,
+  FF_ERR_PERCH_RATE,
+  FF_ERR_PERCH_BAND,
+  FF_ERR_PERCH_HOLD,
+  FF_ERR_FLIP_TIMEOUT,
+  FF_ERR_FLAP_TIMEOUT,
+  FF_ERR_STUCK_TIME,
+  FF_ERR_CLIP_TIME,
+  FF_ERR_COUNT
+} ffError_t;
+
+/** One 100 Hz sample, already converted to fixed point by the adapter. */
+typedef struct {
+  int32_t accQ16[3];   /* Q16.16 g, body x/y/z, clipped at +-16 g by the IMU */
+  int32_t gyroQ16[3];  /* Q16.16 deg/s, body x/y/z, clipped at +-2000 deg/s */
+  int32_t rollQ16;     /* Q16.16 deg, estimator roll */
+  int32_t pitchQ16;    /* Q16.16 deg, estimator pitch, legacy frame (nose up > 0) */
+  uint32_t tick;       /* 100 Hz sample counter; must advance by exactly 1 per step */
+  uint8_t cmd;         /* ffCmd_t */
+  bool valid;          /* false: the adapter rejected the sample (NaN/inf) -> abort */
+} ffInput_t;
+
+/** Everything the caller acts on or logs, for one tick. */
+typedef struct {
+  uint8_t phase;              /* ffPhase_t */
+  uint8_t mode;               /* ffMode_t */
+  uint8_t abortReason;        /* ffAbort_t, FF_ABORT_NONE unless phase is abort */
+  int32_t setpointPitchQ16;   /* Q16.16 deg, setpoint frame (negative flies forward); mode ATTITUDE */
+  uint16_t setpointThrust;    /* thrust command 0..65535; mode ATTITUDE */
+  uint16_t motorRatio[4];     /* UQ0.16 of full motor thrust (65535 = full), M1..M4; mode MOTORS */
+  uint16_t flapThrust;        /* UQ0.16 of full thrust commanded to the rear pair (log) */
+  uint32_t impactTick;        /* tick at which the impact was detected, 0 if none yet */
+  int32_t detectQ16;          /* Q16.16 g, impact detector signal */
+  int32_t thetaQ16;           /* Q16.16 rad, tracked paper angle theta */
+  int32_t thetaRateQ16;       /* Q16.16 rad/s, d(theta)/dt (= -gyro.y in rad/s) */
+  int32_t pitchQ16;           /* Q16.16 deg, tracked pitch, legacy frame, not folded at 90 */
+  int32_t pTermQ16;           /* Q16.16 N, PD proportional term */
+  int32_t dTermQ16;           /* Q16.16 N, PD derivative term */
+} ffOutput_t;
+
+/*
+ * The fixed-point configuration (ffConfig_t) and the context (ffCore_t) are
+ * defined in ff_core_types.h so that this header stays the API; callers treat
+ * ffCore_t as opaque storage and never write into it.
+ */
+#include "ff_core_types.h"
+
+/**
+ * Validate config and prepare core: derives every coefficient once (off the
+ * 100 Hz path) and resets to idle. Returns FF_OK, or the ffError_t naming the
+ * first bad field; on error core is left unusable (ffCoreStep keeps motors
+ * off and reports FF_ABORT_INPUT).
+ */
+int ffCoreInit(ffCore_t *core, const ffConfig_t *config);
+
+/** Back to idle with the same config. */
+void ffCoreReset(ffCore_t *core);
+
+/** One 100 Hz tick: consume in, fill out. Never fails; faults end in abort. */
+void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out);
+
+/** Short, static, NUL-terminated names (for consoles and logs). */
+const char *ffPhaseName(int phase);
+const char *ffAbortName(int reason);
+const char *ffErrorName(int error);
+
+#endif /* FF_CORE_H */

@@ -1,0 +1,1 @@
+"""Bench and post-flight tools: flight logs, phase segmentation, plots, radio trials."""

@@ -1,0 +1,73 @@
+"""`flipflap`: the one command line of the project.
+
+Each subcommand lives in its own module exposing
+
+    def add_arguments(parser: argparse.ArgumentParser) -> None
+    def run(args: argparse.Namespace) -> int
+
+This file only dispatches. It is also the one place where host_tools reaches
+into sim_harness (the simulation commands), so the package direction stays
+host_tools <- sim_harness everywhere else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+from typing import Sequence
+
+from host_tools.errors import UsageError
+
+# (command, module, one-line help). A module that does not exist yet is left
+# out of the parser rather than failing at import.
+COMMANDS: tuple[tuple[str, str, str], ...] = (
+    ("demo", "host_tools.cmd_demo", "run the core over a scripted impact and print its phases"),
+    ("log", "host_tools.cmd_log", "inspect or convert a flight log (info, convert)"),
+    ("analyze", "host_tools.cmd_analyze", "segment phases and compute per-trial metrics"),
+    ("plot", "host_tools.cmd_plot", "plot flights (and a simulated trial) to PNG/SVG"),
+    ("fly", "host_tools.cmd_fly", "run a perching trial over the radio and record it"),
+    ("flash", "host_tools.cmd_flash", "flash a firmware image with cfloader"),
+    ("sim", "sim_harness.cmd_sim", "simulate one perching trial"),
+    ("paper", "sim_harness.cmd_paper", "reproduce the paper's modelling results"),
+    ("model", "sim_harness.cmd_model", "evaluate the simplified model (zero-ke state)"),
+    ("sweep", "sim_harness.cmd_sweep", "Monte Carlo sweep of the perching envelope"),
+    ("tune", "sim_harness.cmd_tune", "search gains for the highest reliable perch speed"),
+)
+
+
+def _available() -> list[tuple[str, str, str]]:
+    return [c for c in COMMANDS if importlib.util.find_spec(c[1]) is not None]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="flipflap", description="Flip-and-flap perching toolkit for the Crazyflie 2.0."
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name, module_name, help_text in _available():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except UsageError as exc:
+        # One line, exit 2: bad input is the user's to fix, not a traceback.
+        print(f"flipflap {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"flipflap {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

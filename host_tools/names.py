@@ -1,0 +1,112 @@
+"""The one list of names shared by the firmware app, the simulation and the host tools.
+
+Log variables use the firmware's `group.name` spelling, so a flight log and a
+simulated one go through the same analysis and plotting path. The firmware
+layer (firmware_app/src/) declares exactly these params and logs; a test keeps
+the two in step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+APP_GROUP = "flipflap"
+
+# Phase numbers are the C core's ffPhase_t; a test checks them against the
+# compiled core.
+PHASES: tuple[str, ...] = ("idle", "approach", "impact", "flip", "flap", "perched", "abort")
+PHASE_ID: dict[str, int] = {name: i for i, name in enumerate(PHASES)}
+
+# ffAbort_t, same order.
+ABORT_REASONS: tuple[str, ...] = (
+    "none",
+    "stop",
+    "approach_timeout",
+    "flip_timeout",
+    "flap_timeout",
+    "sensor_stuck",
+    "sensor_clipped",
+    "tick",
+    "input",
+)
+
+STRATEGIES: tuple[str, ...] = ("flip", "flip-and-flap")  # ffStrategy_t order
+
+
+@dataclass(frozen=True)
+class Var:
+    """A log variable or param: full name, firmware type, unit."""
+
+    name: str
+    ctype: str  # firmware LOG_/PARAM_ type suffix: UINT8, UINT16, UINT32, FLOAT
+    unit: str
+    brief: str
+
+
+# Firmware log variables the app adds (group APP_GROUP).
+APP_LOGS: tuple[Var, ...] = (
+    Var("flipflap.phase", "UINT8", "", "maneuver phase, index into PHASES"),
+    Var("flipflap.abort", "UINT8", "", "abort reason, index into ABORT_REASONS"),
+    Var("flipflap.theta", "FLOAT", "deg", "tracked paper angle theta (leg line from wall up)"),
+    Var("flipflap.thetaRate", "FLOAT", "deg/s", "d(theta)/dt"),
+    Var("flipflap.pitch", "FLOAT", "deg", "tracked pitch, nose up positive, not folded at 90"),
+    Var("flipflap.flapThrust", "FLOAT", "", "rear-pair thrust command, fraction of full"),
+    Var("flipflap.detect", "FLOAT", "g", "impact detector signal"),
+    Var("flipflap.pTerm", "FLOAT", "N", "PD proportional term"),
+    Var("flipflap.dTerm", "FLOAT", "N", "PD derivative term"),
+    Var("flipflap.impactTick", "UINT32", "", "100 Hz tick of the detected impact, 0 if none"),
+)
+
+# Stock firmware log variables the tools read beside the app's own.
+FIRMWARE_LOGS: tuple[Var, ...] = (
+    Var("acc.x", "FLOAT", "g", "body x specific force"),
+    Var("acc.y", "FLOAT", "g", "body y specific force"),
+    Var("acc.z", "FLOAT", "g", "body z specific force"),
+    Var("gyro.x", "FLOAT", "deg/s", "body x rate"),
+    Var("gyro.y", "FLOAT", "deg/s", "body y rate (positive = nose down)"),
+    Var("gyro.z", "FLOAT", "deg/s", "body z rate"),
+    Var("stateEstimate.roll", "FLOAT", "deg", "estimator roll"),
+    Var("stateEstimate.pitch", "FLOAT", "deg", "estimator pitch (nose up positive)"),
+    Var("stateEstimate.yaw", "FLOAT", "deg", "estimator yaw"),
+    Var("motor.m1", "UINT16", "", "motor 1 (front right) PWM ratio 0..65535"),
+    Var("motor.m2", "UINT16", "", "motor 2 (rear right) PWM ratio 0..65535"),
+    Var("motor.m3", "UINT16", "", "motor 3 (rear left) PWM ratio 0..65535"),
+    Var("motor.m4", "UINT16", "", "motor 4 (front left) PWM ratio 0..65535"),
+    Var("pm.vbat", "FLOAT", "V", "battery voltage"),
+)
+
+# App params (group APP_GROUP); field is the ffParams_t member they set.
+@dataclass(frozen=True)
+class Param:
+    name: str
+    ctype: str
+    unit: str
+    field: str  # ffParams_t member, or "" for params outside it
+    brief: str
+
+
+APP_PARAMS: tuple[Param, ...] = (
+    Param("flipflap.strategy", "UINT8", "", "strategy", "0 flip, 1 flip-and-flap"),
+    Param("flipflap.pitch", "FLOAT", "deg", "approachPitch_deg", "nose-down approach pitch"),
+    Param("flipflap.thrust", "UINT16", "", "approachThrust", "approach thrust command 0..65535"),
+    Param("flipflap.duration", "FLOAT", "s", "approachDuration_s", "longest approach"),
+    Param("flipflap.impactAcc", "FLOAT", "g", "impactAcc_g", "impact detector threshold"),
+    Param("flipflap.armDelay", "FLOAT", "s", "armDelay_s", "detector disarmed after start"),
+    Param("flipflap.kp", "FLOAT", "N/rad", "kp", "flap PD proportional gain"),
+    Param("flipflap.kd", "FLOAT", "N s/rad", "kd", "flap PD derivative gain"),
+    Param("flipflap.pdFullScale", "FLOAT", "N", "pdFullScale_N", "PD output for full thrust"),
+    Param("flipflap.flapMax", "FLOAT", "", "flapThrustMax", "rear motor ratio at full PD output"),
+    Param("flipflap.thetaRef", "FLOAT", "deg", "thetaRef_deg", "perch reference angle"),
+    Param("flipflap.legAngle", "FLOAT", "deg", "legAngle_deg", "leg line vs body -x"),
+    Param("flipflap.perchRate", "FLOAT", "deg/s", "perchRate_dps", "settled rate bound"),
+    Param("flipflap.perchBand", "FLOAT", "deg", "perchBand_deg", "settled angle band"),
+    Param("flipflap.perchHold", "FLOAT", "s", "perchHold_s", "settled time to perch"),
+    Param("flipflap.flipTimeout", "FLOAT", "s", "flipTimeout_s", "longest flip phase"),
+    Param("flipflap.flapTimeout", "FLOAT", "s", "flapTimeout_s", "longest flap phase"),
+    Param("flipflap.stuckTime", "FLOAT", "s", "stuckTime_s", "unchanged sensor fault time"),
+    Param("flipflap.clipTime", "FLOAT", "s", "clipTime_s", "clipped sensor fault time"),
+    Param("flipflap.go", "UINT8", "", "", "write 1 to start a maneuver, 0 to stop"),
+)
+
+# The firmware's tumble check, turned off for a maneuver and restored after.
+TUMBLE_CHECK_PARAM = "supervisor.tmblChckEn"
