@@ -36,7 +36,7 @@ test: setup
 bench: setup
 	$(PY) tests/bench/run_all.py
 
-clean:
+clean: firmware-clean
 	rm -rf build $(OUT) .pytest_cache .hypothesis
 
 -include $(sort $(wildcard firmware_app/mk/*.mk))

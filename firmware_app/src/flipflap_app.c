@@ -1,0 +1,242 @@
+/**
+ * flipflap app: appMain() and the maneuver's start, feed, timeouts and end.
+ */
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "app.h"
+#include "FreeRTOS.h"
+#include "task.h"
+#include "commander.h"
+#include "supervisor.h"
+#include "param.h"
+
+#define DEBUG_MODULE "FLIPFLAP"
+#include "debug.h"
+
+#include "flipflap_app.h"
+#include "flipflap_handoff.h"
+#include "flipflap_motors.h"
+#include "flipflap_params.h"
+
+/*
+ * Same priority as the client's setpoints: a client's stop (a zero-thrust
+ * setpoint) still reaches the controller, which turns it into motors off.
+ */
+#define FLIPFLAP_COMMANDER_PRIORITY COMMANDER_PRIORITY_CRTP
+
+static struct {
+  flipflapAppState_t state;
+  flipflapEnd_t lastEnd;
+  uint32_t startMs;     // ms, start posted
+  uint32_t endMs;       // ms, end hold started
+  uint32_t timeoutMs;   // ms, maneuver length allowed
+  uint32_t beatMs;      // ms, controller status last seen advancing
+  uint16_t beat;
+  bool startTaken;      // the controller copied the START
+  bool stopWanted;      // post a STOP as soon as the slot is free
+  bool resetWanted;     // post a RESET as soon as the slot is free
+  bool tumbleSaved;
+  int tumbleValue;      // supervisor.tmblChckEn before the maneuver
+  setpoint_t setpoint;  // the app's setpoint, fed every tick while a maneuver runs
+} app;
+
+static paramVarId_t tumbleId;
+
+static const char *const endNames[] = {
+  "none", "perched", "abort", "stop", "timeout", "controller silent",
+};
+
+static bool flipflapAppIsTerminal(uint8_t phase)
+{
+  return (phase == FF_PHASE_PERCHED) || (phase == FF_PHASE_ABORT);
+}
+
+static void flipflapAppFeed(void)
+{
+  commanderSetSetpoint(&app.setpoint, FLIPFLAP_COMMANDER_PRIORITY);
+}
+
+static void flipflapAppRefuse(const char *why)
+{
+  DEBUG_PRINT("start refused: %s\n", why);
+  flipflapParamsGoReset();
+}
+
+static void flipflapAppStart(uint32_t nowMs)
+{
+  const ffConfig_t *config = flipflapParamsConfig();
+  const ffParams_t *params = flipflapParamsValid();
+  if (config == NULL || params == NULL) {
+    flipflapAppRefuse("no valid params");
+    return;
+  }
+  if (!supervisorCanFly()) {
+    flipflapAppRefuse("the supervisor does not allow flight");
+    return;
+  }
+  if (!PARAM_VARID_IS_VALID(tumbleId)) {
+    flipflapAppRefuse("supervisor.tmblChckEn not found");
+    return;
+  }
+  if (flipflapHandoffIsPending(flipflapHandoffShared())) {
+    flipflapAppRefuse("the controller has not taken the previous request");
+    return;
+  }
+
+  app.tumbleValue = paramGetInt(tumbleId);
+  app.tumbleSaved = true;
+  paramSetInt(tumbleId, 0);
+
+  (void)flipflapHandoffPost(flipflapHandoffShared(), FLIPFLAP_REQUEST_START, config);
+
+  flipflapSetpointAttitude(&app.setpoint, -params->approachPitch_deg, params->approachThrust);
+  const float total_s = params->approachDuration_s + params->flipTimeout_s + params->flapTimeout_s;
+  app.timeoutMs = (uint32_t)(total_s * 1000.0f) + FLIPFLAP_APP_TIMEOUT_MARGIN_MS;
+  app.startMs = nowMs;
+  app.beatMs = nowMs;
+  app.startTaken = false;
+  app.stopWanted = false;
+  app.state = FLIPFLAP_APP_RUNNING;
+  DEBUG_PRINT("maneuver started\n");
+  flipflapAppFeed();
+}
+
+static void flipflapAppEnd(flipflapEnd_t reason, uint32_t nowMs)
+{
+  app.state = FLIPFLAP_APP_ENDING;
+  app.lastEnd = reason;
+  app.endMs = nowMs;
+  // Perched and abort are the core's own ends; anything else must stop it.
+  app.stopWanted = (reason != FLIPFLAP_END_PERCHED) && (reason != FLIPFLAP_END_ABORT);
+  flipflapSetpointNull(&app.setpoint);
+  flipflapAppFeed();
+  flipflapParamsGoReset();
+  DEBUG_PRINT("maneuver ended: %s\n", endNames[reason]);
+}
+
+static void flipflapAppFinish(void)
+{
+  if (app.tumbleSaved) {
+    paramSetInt(tumbleId, app.tumbleValue);
+    app.tumbleSaved = false;
+  }
+  app.resetWanted = true;
+  app.stopWanted = false;
+  commanderRelaxPriority();
+  app.state = FLIPFLAP_APP_IDLE;
+}
+
+static void flipflapAppPostPending(void)
+{
+  if (app.stopWanted && flipflapHandoffPost(flipflapHandoffShared(), FLIPFLAP_REQUEST_STOP, NULL)) {
+    app.stopWanted = false;
+  }
+  if (app.resetWanted && flipflapHandoffPost(flipflapHandoffShared(), FLIPFLAP_REQUEST_RESET, NULL)) {
+    app.resetWanted = false;
+  }
+}
+
+static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t nowMs)
+{
+  flipflapAppFeed();
+
+  if (!app.startTaken) {
+    if (!flipflapHandoffIsPending(flipflapHandoffShared())) {
+      app.startTaken = true;
+    } else if (nowMs - app.startMs > FLIPFLAP_APP_ACK_TIMEOUT_MS) {
+      flipflapAppEnd(FLIPFLAP_END_CONTROLLER, nowMs);
+      return;
+    }
+  }
+
+  if (app.startTaken && status->active && flipflapAppIsTerminal(status->phase)) {
+    flipflapAppEnd(status->phase == FF_PHASE_PERCHED ? FLIPFLAP_END_PERCHED : FLIPFLAP_END_ABORT, nowMs);
+  } else if (nowMs - app.beatMs > FLIPFLAP_APP_BEAT_TIMEOUT_MS) {
+    flipflapAppEnd(FLIPFLAP_END_CONTROLLER, nowMs);
+  } else if (go == 0u) {
+    flipflapAppEnd(FLIPFLAP_END_STOP, nowMs);
+  } else if (nowMs - app.startMs > app.timeoutMs) {
+    flipflapAppEnd(FLIPFLAP_END_TIMEOUT, nowMs);
+  }
+}
+
+static void flipflapAppHoldEnd(uint8_t go, uint32_t nowMs)
+{
+  flipflapAppFeed();
+  if (go != 0u) {
+    DEBUG_PRINT("go ignored: the previous maneuver is still ending\n");
+    flipflapParamsGoReset();
+  }
+  if (nowMs - app.endMs >= FLIPFLAP_APP_END_HOLD_MS) {
+    flipflapAppFinish();
+  }
+}
+
+void flipflapAppInit(void)
+{
+  flipflapParamsInit();
+  flipflapParamsLookUp();
+  tumbleId = paramGetVarId("supervisor", "tmblChckEn");
+  app.state = FLIPFLAP_APP_IDLE;
+  app.lastEnd = FLIPFLAP_END_NONE;
+  app.tumbleSaved = false;
+  app.stopWanted = false;
+  app.resetWanted = false;
+  app.beat = 0;
+  app.beatMs = 0;
+  flipflapSetpointNull(&app.setpoint);
+}
+
+void flipflapAppStep(uint32_t nowMs)
+{
+  if (flipflapParamsTakeDirty()) {
+    (void)flipflapParamsCheck();
+  }
+
+  flipflapStatus_t status;
+  flipflapHandoffStatus(flipflapHandoffShared(), &status);
+  if (status.beat != app.beat) {
+    app.beat = status.beat;
+    app.beatMs = nowMs;
+  }
+
+  const uint8_t go = flipflapParamsGo();
+  switch (app.state) {
+    case FLIPFLAP_APP_IDLE:
+      flipflapAppPostPending();
+      if (go != 0u) {
+        flipflapAppStart(nowMs);
+      }
+      break;
+    case FLIPFLAP_APP_RUNNING:
+      flipflapAppRun(&status, go, nowMs);
+      break;
+    default:
+      flipflapAppPostPending();
+      flipflapAppHoldEnd(go, nowMs);
+      break;
+  }
+}
+
+flipflapAppState_t flipflapAppState(void)
+{
+  return app.state;
+}
+
+flipflapEnd_t flipflapAppLastEnd(void)
+{
+  return app.lastEnd;
+}
+
+void appMain(void)
+{
+  flipflapAppInit();
+  DEBUG_PRINT("ready: set flipflap.go to 1 to start\n");
+
+  TickType_t lastWakeTime = xTaskGetTickCount();
+  while (1) {
+    vTaskDelayUntil(&lastWakeTime, M2T(FLIPFLAP_APP_PERIOD_MS));
+    flipflapAppStep(T2M(xTaskGetTickCount()));
+  }
+}

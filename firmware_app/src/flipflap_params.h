@@ -1,0 +1,42 @@
+/**
+ * flipflap params: the `flipflap` param group (host_tools/names.py
+ * APP_PARAMS). The param system writes a shadow ffParams_t; each write marks
+ * it dirty and the app task validates it through the core's config check
+ * (ffAdapterConfigFromParams). A refused value is put back to the last valid
+ * one (and the client told so), and the console says which field and why.
+ */
+#ifndef FLIPFLAP_PARAMS_H
+#define FLIPFLAP_PARAMS_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "ff_adapter.h"
+
+/** Load the defaults (ffAdapterParamsDefault) once; safe to call again. */
+void flipflapParamsInit(void);
+
+/** Look up the param ids used for client notifications (once, from the app task). */
+void flipflapParamsLookUp(void);
+
+/** True once since the last call if a param of the group was written. */
+bool flipflapParamsTakeDirty(void);
+
+/**
+ * Validate the shadow. FF_OK: it becomes the last valid set. Otherwise every
+ * changed field is put back to its last valid value, the console names the
+ * refused field (ffErrorName) and the ffError_t is returned.
+ */
+int flipflapParamsCheck(void);
+
+/** The last valid params and their fixed-point config (app task only); NULL if none passed. */
+const ffParams_t *flipflapParamsValid(void);
+const ffConfig_t *flipflapParamsConfig(void);
+
+/** flipflap.go as last written [0/1]. */
+uint8_t flipflapParamsGo(void);
+
+/** Set flipflap.go back to 0 (the client sees the change). */
+void flipflapParamsGoReset(void);
+
+#endif /* FLIPFLAP_PARAMS_H */

@@ -1,0 +1,17 @@
+/* Host stand-in: the commander calls the app uses. */
+#ifndef FAKE_COMMANDER_H
+#define FAKE_COMMANDER_H
+
+#include "stabilizer_types.h"
+
+#define COMMANDER_PRIORITY_DISABLE 0
+#define COMMANDER_PRIORITY_LOWEST 1
+#define COMMANDER_PRIORITY_HIGHLEVEL 1
+#define COMMANDER_PRIORITY_CRTP 2
+#define COMMANDER_PRIORITY_EXTRX 3
+
+/** The commander stamps setpoint->timestamp, hence not const. */
+void commanderSetSetpoint(setpoint_t *setpoint, int priority);
+void commanderRelaxPriority(void);
+
+#endif
