@@ -32,6 +32,10 @@ ABORT_REASONS: tuple[str, ...] = (
 
 STRATEGIES: tuple[str, ...] = ("flip", "flip-and-flap")  # ffStrategy_t order
 
+# uSD-card event the app triggers at every phase change: fields phase (uint8)
+# and tick (uint32, the core's 100 Hz tick).
+USD_PHASE_EVENT = "flipflapPhase"
+
 
 @dataclass(frozen=True)
 class Var:
