@@ -42,22 +42,35 @@ def _available() -> list[tuple[str, str, str]]:
     return [c for c in COMMANDS if importlib.util.find_spec(c[1]) is not None]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser; with `only`, import just that command's module.
+
+    Importing one module per run keeps start-up quick and keeps one broken
+    command from taking the others down; `only=None` wires every command
+    (tests use it to check they all load).
+    """
     parser = argparse.ArgumentParser(
         prog="flipflap", description="Flip-and-flap perching toolkit for the Crazyflie 2.0."
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, module_name, help_text in _available():
-        module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=help_text, description=help_text)
-        module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        if only is None or name == only:
+            module = importlib.import_module(module_name)
+            module.add_arguments(p)
+            p.set_defaults(_run=module.run)
     return parser
 
 
+def _selected_command(argv: Sequence[str]) -> str | None:
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    selected = _selected_command(argv)
+    parser = build_parser(only=selected or "")
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)

@@ -76,6 +76,7 @@ FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("motor.m2", "UINT16", "", "motor 2 (rear right) PWM ratio 0..65535"),
     Var("motor.m3", "UINT16", "", "motor 3 (rear left) PWM ratio 0..65535"),
     Var("motor.m4", "UINT16", "", "motor 4 (front left) PWM ratio 0..65535"),
+    # motor.m* are UINT32 in some firmware releases: read types from the TOC.
     Var("pm.vbat", "FLOAT", "V", "battery voltage"),
 )
 
@@ -112,5 +113,6 @@ APP_PARAMS: tuple[Param, ...] = (
     Param("flipflap.go", "UINT8", "", "", "write 1 to start a maneuver, 0 to stop"),
 )
 
-# The firmware's tumble check, turned off for a maneuver and restored after.
+# The firmware's tumble check: the app (not the host) turns it off for a
+# maneuver and restores it after; the host only records its value.
 TUMBLE_CHECK_PARAM = "supervisor.tmblChckEn"

@@ -1,0 +1,499 @@
+"""A fake Crazyflie with the flipflap app, for stock cflib over its udp:// driver.
+
+It speaks enough CRTP (one packet per datagram, byte 0 the header
+`port << 4 | 3 << 2 | channel`) for cflib 0.1.x to connect, fetch both TOCs
+(version 2), read and write params and stream log blocks, and it plays the
+app's phase machine on `flipflap.go = 1`: approach -> impact -> flip -> flap ->
+perched over about a second, or an abort where a test asks for one.
+
+Loopback only, a free port picked by the OS, and the serving thread stops by
+itself after `lifetime_s`. Byte layouts follow cflib's crazyflie/toc.py,
+log.py, param.py, mem/__init__.py, platformservice.py and link_statistics.py.
+"""
+
+from __future__ import annotations
+
+import errno
+import math
+import select
+import socket
+import struct
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from host_tools import names
+
+# CRTP ports
+PORT_PARAM, PORT_COMMANDER, PORT_MEM, PORT_LOG = 2, 3, 4, 5
+PORT_COMMANDER_GENERIC, PORT_PLATFORM, PORT_LINKCTRL = 7, 13, 15
+
+# TOC commands (both ports)
+CMD_TOC_ITEM_V2, CMD_TOC_INFO_V2 = 2, 3
+# log settings commands
+LOG_CREATE, LOG_APPEND, LOG_DELETE, LOG_START, LOG_STOP, LOG_RESET = 0, 1, 2, 3, 4, 5
+LOG_CREATE_V2, LOG_APPEND_V2 = 6, 7
+
+PORT_CONSOLE = 0
+PARAM_MISC_CHANNEL, MISC_VALUE_UPDATED = 3, 1
+PUT_BACK_DELAY_S = 0.02   # the app task's period and a half
+TUMBLE_RESTORE_S = 0.1    # the app restores the tumble check this long after the end
+
+PROTOCOL_VERSION = 10  # >= 4: TOC v2; < 11: no v2 extended-type queries
+
+LOG_TYPE_ID = {"UINT8": 0x01, "UINT16": 0x02, "UINT32": 0x03, "INT8": 0x04, "INT16": 0x05,
+               "INT32": 0x06, "FLOAT": 0x07}
+LOG_TYPE_FMT = {0x01: "<B", 0x02: "<H", 0x03: "<I", 0x04: "<b", 0x05: "<h", 0x06: "<i",
+                0x07: "<f", 0x08: "<e"}
+PARAM_TYPE_ID = {"UINT8": 0x08, "UINT16": 0x09, "UINT32": 0x0A, "INT8": 0x00, "INT16": 0x01,
+                 "INT32": 0x02, "FLOAT": 0x06}
+PARAM_TYPE_FMT = {0x08: "<B", 0x09: "<H", 0x0A: "<I", 0x00: "<b", 0x01: "<h", 0x02: "<i",
+                  0x06: "<f"}
+MAX_LOG_DATA_BYTES = 26
+
+# Values the fake's app params start at (the paper's defaults).
+APP_PARAM_DEFAULTS: dict[str, float] = {
+    "flipflap.strategy": 1, "flipflap.pitch": 30.0, "flipflap.thrust": 52000,
+    "flipflap.duration": 1.0, "flipflap.impactAcc": 3.0, "flipflap.armDelay": 0.1,
+    "flipflap.kp": 0.1, "flipflap.kd": 1.5, "flipflap.pdFullScale": 0.3,
+    "flipflap.flapMax": 0.8, "flipflap.thetaRef": 0.0, "flipflap.legAngle": 30.0,
+    "flipflap.perchRate": 20.0, "flipflap.perchBand": 10.0, "flipflap.perchHold": 0.2,
+    "flipflap.flipTimeout": 0.5, "flipflap.flapTimeout": 1.5, "flipflap.stuckTime": 0.1,
+    "flipflap.clipTime": 0.1, "flipflap.go": 0,
+}
+
+# Fake time the app spends in each phase before the next [s].
+PHASE_PLAN_S: tuple[tuple[str, float], ...] = (
+    ("approach", 0.30), ("impact", 0.05), ("flip", 0.25), ("flap", 0.40),
+)
+
+
+@dataclass
+class FakeOptions:
+    app: bool = True                      # the app's param and log groups are declared
+    abort_in: str | None = None           # phase in which the app aborts
+    abort_reason: str = "flip_timeout"
+    never_finish: bool = False            # stay in flap forever (host timeout)
+    silent_after_go_s: float | None = None  # stop answering this long after go=1 (link lost)
+    start_phase: str = "idle"             # phase the app is in at power-on (e.g. left from a trial)
+    ignore_go: bool = False               # the app does not react to go = 1
+    boot_ms: int = 120_000                # vehicle uptime at start, for the 24-bit tick
+    # Valid ranges: like the app, a write outside is put back to the last valid value a moment
+    # later (its 100 Hz task checks writes), and the client is told (MISC_VALUE_UPDATED).
+    refuse: dict[str, tuple[float, float]] = field(default_factory=dict)
+    refuse_start: str | None = None       # on go = 1: print "start refused: <this>", reset go, stay idle
+    motor_ctype: str = "UINT16"           # motor.m1..m4 log type (firmware releases differ)
+    lifetime_s: float = 20.0
+    on_phase: Callable[[str], None] | None = None  # called (in the fake's thread) at each phase change
+
+
+@dataclass
+class _Block:
+    variables: list[tuple[int, int]]  # (fetch type id, log TOC id)
+    period_ms: int = 0
+    running: bool = False
+    next_due_s: float = 0.0
+
+
+class FakeCrazyflie:
+    """Serve one Crazyflie on udp://127.0.0.1:<free port> until close() or lifetime_s."""
+
+    def __init__(self, options: FakeOptions | None = None) -> None:
+        self.opt = options or FakeOptions()
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.uri = f"udp://127.0.0.1:{self.port}"
+        self._client: tuple[str, int] | None = None
+        self._stop = threading.Event()
+        self._t0 = time.monotonic()
+        self.lock = threading.Lock()
+        # What the host did, in order: ("param_write", name, value), ("stop_setpoint",),
+        # ("setpoint", thrust), ("log_start", id), ("log_stop", id), ("log_delete", id), ("mark", text)
+        self.actions: list[tuple] = []
+        self.log_packets_sent = 0
+
+        self._param_toc: list[tuple[str, int]] = []  # (name, type id)
+        self.params: dict[str, float] = {}
+        if self.opt.app:
+            for p in names.APP_PARAMS:
+                self._param_toc.append((p.name, PARAM_TYPE_ID[p.ctype]))
+                self.params[p.name] = APP_PARAM_DEFAULTS[p.name]
+        for name, ctype, value in (
+            (names.TUMBLE_CHECK_PARAM, "UINT8", 1),
+            ("stabilizer.estimator", "UINT8", 1),
+            ("pm.lowVoltage", "FLOAT", 3.2),
+        ):
+            self._param_toc.append((name, PARAM_TYPE_ID[ctype]))
+            self.params[name] = value
+
+        self._log_toc: list[tuple[str, int]] = []
+        logs = list(names.APP_LOGS) if self.opt.app else []
+        logs += list(names.FIRMWARE_LOGS)
+        for v in logs:
+            ctype = self.opt.motor_ctype if v.name.startswith("motor.") else v.ctype
+            self._log_toc.append((v.name, LOG_TYPE_ID[ctype]))
+        self._blocks: dict[int, _Block] = {}
+
+        self.phase = self.opt.start_phase
+        self.abort_reason = "none"
+        self._go_t_s: float | None = None
+        self._phase_t_s = 0.0
+        self.impact_tick = 0
+        self._silent = False
+        self._put_back: list[tuple[float, str, float]] = []  # (due, name, value)
+        self._tumble_saved: float | None = None
+        self._end_t_s: float | None = None
+
+        self._thread = threading.Thread(target=self._serve, name="FakeCrazyflie", daemon=True)
+        self._thread.start()
+
+    # -- lifecycle ------------------------------------------------------------
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+    def __enter__(self) -> "FakeCrazyflie":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def mark(self, text: str) -> None:
+        with self.lock:
+            self.actions.append(("mark", text))
+
+    def actions_copy(self) -> list[tuple]:
+        with self.lock:
+            return list(self.actions)
+
+    def now_s(self) -> float:
+        return time.monotonic() - self._t0
+
+    def tick_ms(self) -> int:
+        return (self.opt.boot_ms + int(self.now_s() * 1000)) % (1 << 24)
+
+    # -- serving --------------------------------------------------------------
+    def _serve(self) -> None:
+        try:
+            while not self._stop.is_set() and self.now_s() < self.opt.lifetime_s:
+                timeout = self._stream_due()
+                ready, _, _ = select.select([self.sock], [], [], timeout)
+                if ready:
+                    data, addr = self.sock.recvfrom(64)
+                    if self._silent or not data:
+                        continue
+                    self._client = addr
+                    self._handle(data[0], data[1:])
+                self._step_app()
+        finally:
+            self.sock.close()
+
+    def _send(self, port: int, channel: int, payload: bytes) -> None:
+        if self._client is None or self._silent:
+            return
+        header = (port & 0x0F) << 4 | 3 << 2 | (channel & 0x03)
+        self.sock.sendto(bytes([header]) + payload, self._client)
+
+    def _handle(self, header: int, data: bytes) -> None:
+        port, channel = header >> 4, header & 0x03
+        if port == PORT_LINKCTRL:
+            self._handle_linkctrl(channel, data)
+        elif port == PORT_PLATFORM:
+            if channel == 1 and data[:1] == b"\x00":  # VERSION_COMMAND, get protocol
+                self._send(PORT_PLATFORM, 1, bytes([0, PROTOCOL_VERSION]))
+            elif channel == 2:  # app channel: echo
+                self._send(PORT_PLATFORM, 2, data)
+        elif port == PORT_MEM:
+            if channel == 0 and data[:1] == b"\x01":  # CMD_INFO_NBR: no memories
+                self._send(PORT_MEM, 0, bytes([1, 0]))
+        elif port == PORT_LOG:
+            self._handle_log(channel, data)
+        elif port == PORT_PARAM:
+            self._handle_param(channel, data)
+        elif port == PORT_COMMANDER_GENERIC:
+            if channel == 0 and data[:1] == b"\x00":
+                with self.lock:
+                    self.actions.append(("stop_setpoint",))
+                self._stop_app()
+        elif port == PORT_COMMANDER:
+            if len(data) >= 14:
+                with self.lock:
+                    self.actions.append(("setpoint", struct.unpack("<H", data[12:14])[0]))
+
+    def _handle_linkctrl(self, channel: int, data: bytes) -> None:
+        if channel == 3:  # null packet / link probe
+            self._send(PORT_LINKCTRL, 3, b"")
+        elif channel == 0:  # echo (cflib's latency ping)
+            self._send(PORT_LINKCTRL, 0, data)
+        elif channel == 1:  # link service source
+            self._send(PORT_LINKCTRL, 1, b"Bitcraze Crazyflie")
+
+    # -- TOCs -------------------------------------------------------------------
+    @staticmethod
+    def _toc_crc(toc: list[tuple[str, int]]) -> int:
+        crc = 0
+        for name, t in toc:
+            for b in name.encode() + bytes([t]):
+                crc = (crc * 31 + b) & 0xFFFFFFFF
+        return crc
+
+    def _toc_reply(self, port: int, toc: list[tuple[str, int]], data: bytes) -> None:
+        cmd = data[0]
+        if cmd == CMD_TOC_INFO_V2:
+            self._send(port, 0, struct.pack("<BHIBB", CMD_TOC_INFO_V2, len(toc), self._toc_crc(toc), 16, 128))
+        elif cmd == CMD_TOC_ITEM_V2 and len(data) >= 3:
+            ident = struct.unpack("<H", data[1:3])[0]
+            if ident < len(toc):
+                name, t = toc[ident]
+                group, var = name.split(".")
+                self._send(port, 0, struct.pack("<BHB", CMD_TOC_ITEM_V2, ident, t)
+                           + group.encode() + b"\0" + var.encode() + b"\0")
+
+    # -- params -----------------------------------------------------------------
+    def _param_value_bytes(self, ident: int) -> bytes:
+        name, t = self._param_toc[ident]
+        value = self.params[name]
+        return struct.pack(PARAM_TYPE_FMT[t], value if t == 0x06 else int(value))
+
+    def _handle_param(self, channel: int, data: bytes) -> None:
+        if channel == 0:
+            self._toc_reply(PORT_PARAM, self._param_toc, data)
+        elif channel == 1 and len(data) >= 2:  # read: reply id, status 0, value
+            ident = struct.unpack("<H", data[:2])[0]
+            if ident < len(self._param_toc):
+                self._send(PORT_PARAM, 1, data[:2] + b"\x00" + self._param_value_bytes(ident))
+        elif channel == 2 and len(data) >= 3:  # write: store, echo what was sent (as the firmware does)
+            ident = struct.unpack("<H", data[:2])[0]
+            if ident >= len(self._param_toc):
+                return
+            name, t = self._param_toc[ident]
+            fmt = PARAM_TYPE_FMT[t]
+            (value,) = struct.unpack(fmt, data[2:2 + struct.calcsize(fmt)])
+            with self.lock:
+                self.actions.append(("param_write", name, value))
+            if name in self.opt.refuse:
+                lo, hi = self.opt.refuse[name]
+                if not lo <= value <= hi:
+                    self._put_back.append((self.now_s() + PUT_BACK_DELAY_S, name, self.params[name]))
+            self.params[name] = value
+            self._send(PORT_PARAM, 2, data)
+            if name == "flipflap.go":
+                self._go_changed(int(value))
+
+    def _set_param_by_app(self, name: str, value: float) -> None:
+        """A paramSet from the firmware itself: stored, and the client notified."""
+        self.params[name] = value
+        ident = [n for n, _ in self._param_toc].index(name)
+        self._send(PORT_PARAM, PARAM_MISC_CHANNEL,
+                   struct.pack("<BH", MISC_VALUE_UPDATED, ident) + self._param_value_bytes(ident))
+
+    def console(self, text: str) -> None:
+        raw = text.encode()
+        for i in range(0, len(raw), 30):
+            self._send(PORT_CONSOLE, 0, raw[i:i + 30])
+
+    # -- logging ----------------------------------------------------------------
+    def _handle_log(self, channel: int, data: bytes) -> None:
+        if channel == 0:
+            self._toc_reply(PORT_LOG, self._log_toc, data)
+            return
+        if channel != 1 or not data:
+            return
+        cmd = data[0]
+        if cmd == LOG_RESET:
+            self._blocks.clear()
+            self._send(PORT_LOG, 1, bytes([LOG_RESET, 0, 0]))
+            return
+        if len(data) < 2:
+            return
+        bid = data[1]
+        if cmd in (LOG_CREATE_V2, LOG_APPEND_V2):
+            err = self._block_add(bid, data[2:], create=cmd == LOG_CREATE_V2)
+            self._send(PORT_LOG, 1, bytes([cmd, bid, err]))
+        elif cmd == LOG_START and len(data) >= 3:
+            block = self._blocks.get(bid)
+            if block is None:
+                self._send(PORT_LOG, 1, bytes([cmd, bid, errno.ENOENT]))
+                return
+            block.period_ms = data[2] * 10
+            block.running = True
+            block.next_due_s = self.now_s()
+            with self.lock:
+                self.actions.append(("log_start", bid))
+            self._send(PORT_LOG, 1, bytes([cmd, bid, 0]))
+        elif cmd == LOG_STOP:
+            block = self._blocks.get(bid)
+            if block is not None:
+                block.running = False
+            with self.lock:
+                self.actions.append(("log_stop", bid))
+            self._send(PORT_LOG, 1, bytes([cmd, bid, 0 if block else errno.ENOENT]))
+        elif cmd == LOG_DELETE:
+            found = self._blocks.pop(bid, None)
+            with self.lock:
+                self.actions.append(("log_delete", bid))
+            self._send(PORT_LOG, 1, bytes([cmd, bid, 0 if found else errno.ENOENT]))
+
+    def _block_add(self, bid: int, items: bytes, create: bool) -> int:
+        if create and bid in self._blocks:
+            return errno.EEXIST
+        if not create and bid not in self._blocks:
+            return errno.ENOENT
+        new = []
+        for i in range(0, len(items) - 2, 3):
+            type_byte = items[i]
+            ident = struct.unpack("<H", items[i + 1:i + 3])[0]
+            if ident >= len(self._log_toc):
+                return errno.ENOENT
+            new.append((type_byte & 0x0F, ident))
+        block = self._blocks.get(bid) or _Block([])
+        size = sum(struct.calcsize(LOG_TYPE_FMT[t]) for t, _ in block.variables + new)
+        if size > MAX_LOG_DATA_BYTES:
+            return errno.E2BIG
+        block.variables.extend(new)
+        self._blocks[bid] = block
+        return 0
+
+    def _stream_due(self) -> float:
+        """Send every block packet that is due; return the wait until the next one."""
+        now = self.now_s()
+        wait = 0.005
+        if self._silent:
+            return wait
+        for bid, block in list(self._blocks.items()):
+            if not block.running or block.period_ms <= 0:
+                continue
+            if now >= block.next_due_s:
+                self._send_block(bid, block)
+                block.next_due_s += block.period_ms / 1000.0
+                if block.next_due_s < now:  # fell behind: skip rather than burst
+                    block.next_due_s = now + block.period_ms / 1000.0
+            wait = min(wait, max(0.0, block.next_due_s - now))
+        return wait
+
+    def _send_block(self, bid: int, block: _Block) -> None:
+        values = self._log_values()
+        tick = self.tick_ms()
+        payload = bytes([bid, tick & 0xFF, (tick >> 8) & 0xFF, (tick >> 16) & 0xFF])
+        for t, ident in block.variables:
+            name = self._log_toc[ident][0]
+            v = values.get(name, 0.0)
+            fmt = LOG_TYPE_FMT[t]
+            payload += struct.pack(fmt, v if fmt in ("<f", "<e") else int(v))
+        self._send(PORT_LOG, 2, payload)
+        self.log_packets_sent += 1
+
+    # -- the simulated app --------------------------------------------------------
+    def _go_changed(self, go: int) -> None:
+        if self.opt.ignore_go:
+            return
+        if go == 1 and self.opt.refuse_start is not None:
+            self.console(f"start refused: {self.opt.refuse_start}\n")
+            self._set_param_by_app("flipflap.go", 0)
+            return
+        if go == 1 and self.phase in ("idle", "perched", "abort"):
+            self._tumble_saved = self.params[names.TUMBLE_CHECK_PARAM]
+            self._set_param_by_app(names.TUMBLE_CHECK_PARAM, 0)
+            self._end_t_s = None
+            self._go_t_s = self.now_s()
+            self.abort_reason = "none"
+            self.impact_tick = 0
+            self._set_phase("approach")
+        elif go == 0:
+            self._stop_app()
+
+    def _stop_app(self) -> None:
+        if self.phase in ("approach", "impact", "flip", "flap"):
+            self.abort_reason = "stop"
+            self._set_phase("abort")
+
+    def _set_phase(self, phase: str) -> None:
+        self.phase = phase
+        self._phase_t_s = self.now_s()
+        if phase in ("perched", "abort"):
+            self._end_t_s = self.now_s()
+            self._set_param_by_app("flipflap.go", 0)
+        if phase == "impact":
+            self.impact_tick = int((self.now_s() - (self._go_t_s or 0.0)) * 100)
+        if self.opt.on_phase is not None:
+            self.opt.on_phase(phase)
+
+    def _step_app(self) -> None:
+        now = self.now_s()
+        for item in [p for p in self._put_back if p[0] <= now]:
+            self._put_back.remove(item)
+            self._set_param_by_app(item[1], item[2])
+        if self._end_t_s is not None and self._tumble_saved is not None and now - self._end_t_s >= TUMBLE_RESTORE_S:
+            self._set_param_by_app(names.TUMBLE_CHECK_PARAM, self._tumble_saved)
+            self._tumble_saved = None
+        if self._go_t_s is None:
+            return
+        if (self.opt.silent_after_go_s is not None and not self._silent
+                and now - self._go_t_s >= self.opt.silent_after_go_s):
+            self._silent = True
+        plan = dict(PHASE_PLAN_S)
+        if self.phase not in plan:
+            return
+        if self.phase == self.opt.abort_in:
+            self.abort_reason = self.opt.abort_reason
+            self._set_phase("abort")
+            return
+        if now - self._phase_t_s < plan[self.phase]:
+            return
+        order = [p for p, _ in PHASE_PLAN_S] + ["perched"]
+        nxt = order[order.index(self.phase) + 1]
+        if self.phase == "flap" and self.opt.never_finish:
+            return
+        if nxt == "flap" and int(self.params["flipflap.strategy"]) == 0:
+            nxt = "perched"  # "flip" strategy: no flap phase
+        self._set_phase(nxt)
+
+    def _log_values(self) -> dict[str, float]:
+        """A plausible state for the current phase (deterministic in fake time)."""
+        t = self.now_s() - self._phase_t_s
+        p = self.params
+        phase = self.phase
+        pitch = 0.0
+        acc = [0.0, 0.0, 1.0]
+        gyro_y = 0.0
+        motors = [0, 0, 0, 0]
+        flap = 0.0
+        if phase == "approach":
+            pitch = -float(p.get("flipflap.pitch", 30.0))
+            motors = [int(p.get("flipflap.thrust", 0))] * 4
+        elif phase == "impact":
+            acc = [-8.0, 0.0, 1.0]
+        elif phase == "flip":
+            pitch = -30.0 + 600.0 * t
+            gyro_y = -600.0
+        elif phase == "flap":
+            pitch = 120.0 + 10.0 * math.exp(-5.0 * t) * math.cos(20.0 * t)
+            gyro_y = 50.0 * math.exp(-5.0 * t)
+            flap = float(p.get("flipflap.flapMax", 0.8)) * math.exp(-5.0 * t)
+            motors = [0, int(flap * 65535), int(flap * 65535), 0]
+        elif phase == "perched":
+            pitch = 120.0
+        theta = 90.0 + pitch - float(p.get("flipflap.legAngle", 30.0))
+        values = {
+            "flipflap.phase": names.PHASE_ID[phase],
+            "flipflap.abort": names.ABORT_REASONS.index(self.abort_reason),
+            "flipflap.theta": theta,
+            "flipflap.thetaRate": -gyro_y,
+            "flipflap.pitch": pitch,
+            "flipflap.flapThrust": flap,
+            "flipflap.detect": abs(acc[0]),
+            "flipflap.pTerm": 0.0,
+            "flipflap.dTerm": 0.0,
+            "flipflap.impactTick": self.impact_tick,
+            "acc.x": acc[0], "acc.y": acc[1], "acc.z": acc[2],
+            "gyro.x": 0.0, "gyro.y": gyro_y, "gyro.z": 0.0,
+            "stateEstimate.roll": 0.0,
+            "stateEstimate.pitch": max(-90.0, min(90.0, pitch)),
+            "stateEstimate.yaw": 0.0,
+            "pm.vbat": 3.9,
+        }
+        for i, m in enumerate(motors):
+            values[f"motor.m{i + 1}"] = m
+        return values
