@@ -24,7 +24,7 @@ from host_tools.errors import UsageError
 # (command, module, one-line help). A module that does not exist yet is left
 # out of the parser rather than failing at import.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
-    ("demo", "host_tools.cmd_demo", "run the core over a scripted impact and print its phases"),
+    ("demo", "sim_harness.cmd_demo", "run the core over a scripted impact and print its phases"),
     ("log", "host_tools.cmd_log", "inspect or convert a flight log (info, convert)"),
     ("analyze", "host_tools.cmd_analyze", "segment phases and compute per-trial metrics"),
     ("plot", "host_tools.cmd_plot", "plot flights (and a simulated trial) to PNG/SVG"),

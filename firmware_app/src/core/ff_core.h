@@ -141,6 +141,12 @@ typedef struct {
 #include "ff_core_types.h"
 
 /**
+ * Check every field of config against the FF_CFG_* limits (ff_core_types.h).
+ * Returns FF_OK or the ffError_t of the first bad field. Off the 100 Hz path.
+ */
+int ffCoreConfigCheck(const ffConfig_t *config);
+
+/**
  * Validate config and prepare core: derives every coefficient once (off the
  * 100 Hz path) and resets to idle. Returns FF_OK, or the ffError_t naming the
  * first bad field; on error core is left unusable (ffCoreStep keeps motors
@@ -151,7 +157,42 @@ int ffCoreInit(ffCore_t *core, const ffConfig_t *config);
 /** Back to idle with the same config. */
 void ffCoreReset(ffCore_t *core);
 
-/** One 100 Hz tick: consume in, fill out. Never fails; faults end in abort. */
+/**
+ * One 100 Hz tick: consume in, fill out (every field, every tick). Never
+ * fails; faults end in abort with motors off.
+ *
+ * Behaviour, in tick counts from the entry of each phase:
+ *  - START is taken in idle only, with a valid sample; the START tick is
+ *    approach tick 0. The detector is armed from approach tick armTicks on;
+ *    approach tick approachTicks without an impact aborts (approach_timeout).
+ *  - Detector: |acc - running mean of acc| (Euclidean, g; the mean has a
+ *    0.32 s time constant, runs in idle and approach, freezes at the impact)
+ *    above impactAccQ16 -> impact, on that very sample.
+ *  - impact lasts exactly one tick, then flip; both with motors off. Pitch is
+ *    tracked from the impact on by integrating -gyro.y from the previous
+ *    tick's estimator pitch (valid past 90 deg); theta = 90 + pitch - legAngle.
+ *  - flip (strategy flip): perched once settled (|rate| < perchRate,
+ *    |theta - thetaRef| < perchBand, and held: | |acc| - 1 g | below
+ *    FF_PERCH_ACC_TOL_Q16, so a vehicle falling off the wall is not perched)
+ *    for perchHoldTicks consecutive ticks;
+ *    flip (strategy flip-and-flap): flap on the first d(theta)/dt > 0 after
+ *    the rate was below -perchRate (flipping up faster than the settled
+ *    bound, so noise around zero cannot trigger it). Flip tick
+ *    flipTimeoutTicks aborts (flip_timeout).
+ *  - flap: M2 = M3 = the PD fraction, M1 = M4 = 0; perched when settled as
+ *    above; flap tick flapTimeoutTicks aborts (flap_timeout).
+ *  - In any active phase (approach, impact, flip, flap), in this order: an
+ *    invalid sample (in->valid false, |roll| or |pitch| > 180 deg) -> input;
+ *    a tick other than the previous + 1 (mod 2^32; the first step after
+ *    init/reset takes any tick) -> tick; all six IMU channels bit-identical
+ *    to the previous valid sample for stuckTicks samples -> sensor_stuck; an
+ *    IMU channel at its clip limit for clipTicks samples -> sensor_clipped;
+ *    FF_CMD_STOP -> stop. In idle these are counted but change nothing.
+ *  - perched and abort are terminal: START and STOP are ignored until
+ *    ffCoreReset.
+ *  - acc/gyro beyond the clip limits are clamped to them (a caller may bypass
+ *    the adapter).
+ */
 void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out);
 
 /** Short, static, NUL-terminated names (for consoles and logs). */

@@ -1,0 +1,210 @@
+/*
+ * SI <-> fixed-point boundary of the flipflap core (floats allowed here only).
+ *
+ * Params: NaN and infinities are refused by field; every value is converted
+ * with rounding to nearest and saturation, then ffCoreConfigCheck judges the
+ * ranges, so the FF_CFG_* limits in ff_core_types.h are the only statement of
+ * them. A non-zero value never rounds to zero (it keeps its sign as one LSB),
+ * so a tiny negative gain or a tiny positive bound is judged by its sign.
+ */
+#include "ff_adapter.h"
+
+/* Largest float below 2^31: anything at or above saturates. */
+#define FF_F_INT32_LIMIT 2147483520.0f
+
+static bool ffFinite(float x)
+{
+  /* x - x is NaN for NaN and for both infinities, 0 for every finite x. */
+  return x - x == 0.0f;
+}
+
+/* x * scale, rounded to nearest (ties away from zero), saturated to int32. */
+static int32_t ffRoundSat(float x, float scale)
+{
+  float v = x * scale;
+  if (v >= FF_F_INT32_LIMIT) {
+    return INT32_MAX;
+  }
+  if (v <= -FF_F_INT32_LIMIT) {
+    return INT32_MIN;
+  }
+  /* Truncate, then round on the exact remainder: adding 0.5f first would
+   * itself round once |v| passes 2^23. */
+  int32_t r = (int32_t)v;
+  float rest = v - (float)r;
+  if (rest >= 0.5f) {
+    r++;
+  } else if (rest <= -0.5f) {
+    r--;
+  }
+  return r;
+}
+
+/* A param in Q16.16: as ffRoundSat, but a non-zero value keeps its sign. */
+static int32_t ffParamQ16(float x)
+{
+  int32_t r = ffRoundSat(x, 65536.0f);
+  if (r == 0 && x != 0.0f) {
+    r = (x < 0.0f) ? -1 : 1;
+  }
+  return r;
+}
+
+/* Seconds -> 100 Hz ticks (rounded); a negative time maps out of range. */
+static uint32_t ffTicksFromSeconds(float t_s)
+{
+  if (t_s < 0.0f) {
+    return UINT32_MAX;
+  }
+  return (uint32_t)ffRoundSat(t_s, (float)FF_TICK_HZ);
+}
+
+void ffAdapterParamsDefault(ffParams_t *params)
+{
+  if (params == NULL) {
+    return;
+  }
+  params->strategy = (uint8_t)FF_STRATEGY_FLIP_AND_FLAP;
+  params->approachPitch_deg = 30.0f;
+  params->approachThrust = 52000.0f;
+  params->approachDuration_s = 4.0f;
+  params->impactAcc_g = 2.0f;
+  params->armDelay_s = 0.5f;
+  params->kp = 0.1f;
+  params->kd = 1.5f;
+  params->pdFullScale_N = 10.0f;
+  params->flapThrustMax = 1.0f;
+  params->thetaRef_deg = 180.0f;
+  params->legAngle_deg = 0.0f;
+  params->perchRate_dps = 20.0f;
+  params->perchBand_deg = 10.0f;
+  params->perchHold_s = 0.3f;
+  params->flipTimeout_s = 3.0f;
+  params->flapTimeout_s = 4.0f;
+  params->stuckTime_s = 0.2f;
+  params->clipTime_s = 0.2f;
+}
+
+int ffAdapterConfigFromParams(const ffParams_t *params, ffConfig_t *config)
+{
+  if (params == NULL || config == NULL) {
+    return FF_ERR_NULL;
+  }
+  const ffParams_t *p = params;
+  if (p->strategy > (uint8_t)FF_STRATEGY_FLIP_AND_FLAP) {
+    return FF_ERR_STRATEGY;
+  }
+  /* The float fields in ffError_t order, so the first bad one is reported. */
+  static const struct {
+    uint8_t offset;
+    uint8_t error;
+  } floats[] = {
+    {offsetof(ffParams_t, approachPitch_deg), FF_ERR_APPROACH_PITCH},
+    {offsetof(ffParams_t, approachThrust), FF_ERR_APPROACH_THRUST},
+    {offsetof(ffParams_t, approachDuration_s), FF_ERR_APPROACH_DURATION},
+    {offsetof(ffParams_t, impactAcc_g), FF_ERR_IMPACT_ACC},
+    {offsetof(ffParams_t, armDelay_s), FF_ERR_ARM_DELAY},
+    {offsetof(ffParams_t, kp), FF_ERR_KP},
+    {offsetof(ffParams_t, kd), FF_ERR_KD},
+    {offsetof(ffParams_t, pdFullScale_N), FF_ERR_PD_FULL_SCALE},
+    {offsetof(ffParams_t, flapThrustMax), FF_ERR_FLAP_THRUST_MAX},
+    {offsetof(ffParams_t, thetaRef_deg), FF_ERR_THETA_REF},
+    {offsetof(ffParams_t, legAngle_deg), FF_ERR_LEG_ANGLE},
+    {offsetof(ffParams_t, perchRate_dps), FF_ERR_PERCH_RATE},
+    {offsetof(ffParams_t, perchBand_deg), FF_ERR_PERCH_BAND},
+    {offsetof(ffParams_t, perchHold_s), FF_ERR_PERCH_HOLD},
+    {offsetof(ffParams_t, flipTimeout_s), FF_ERR_FLIP_TIMEOUT},
+    {offsetof(ffParams_t, flapTimeout_s), FF_ERR_FLAP_TIMEOUT},
+    {offsetof(ffParams_t, stuckTime_s), FF_ERR_STUCK_TIME},
+    {offsetof(ffParams_t, clipTime_s), FF_ERR_CLIP_TIME},
+  };
+  for (size_t i = 0; i < sizeof floats / sizeof floats[0]; i++) {
+    const float *f = (const float *)(const void *)((const char *)p + floats[i].offset);
+    if (!ffFinite(*f)) {
+      return floats[i].error;
+    }
+  }
+  /* The two fields whose fixed-point type spans exactly their range. */
+  if (!(p->approachThrust >= 0.0f && p->approachThrust <= (float)FF_CFG_APPROACH_THRUST_MAX)) {
+    return FF_ERR_APPROACH_THRUST;
+  }
+  if (!(p->flapThrustMax >= 0.0f && p->flapThrustMax <= 1.0f)) {
+    return FF_ERR_FLAP_THRUST_MAX;
+  }
+  ffConfig_t c;
+  c.strategy = p->strategy;
+  c.approachPitchQ16 = ffParamQ16(p->approachPitch_deg);
+  c.approachThrust = (uint16_t)(p->approachThrust + 0.5f);
+  c.approachTicks = ffTicksFromSeconds(p->approachDuration_s);
+  c.impactAccQ16 = ffParamQ16(p->impactAcc_g);
+  c.armTicks = ffTicksFromSeconds(p->armDelay_s);
+  c.kpQ16 = ffParamQ16(p->kp);
+  c.kdQ16 = ffParamQ16(p->kd);
+  c.pdFullScaleQ16 = ffParamQ16(p->pdFullScale_N);
+  c.flapThrustMax = (uint16_t)(p->flapThrustMax * 65535.0f + 0.5f);
+  c.thetaRefQ16 = ffParamQ16(p->thetaRef_deg);
+  c.legAngleQ16 = ffParamQ16(p->legAngle_deg);
+  c.perchRateQ16 = ffParamQ16(p->perchRate_dps);
+  c.perchBandQ16 = ffParamQ16(p->perchBand_deg);
+  c.perchHoldTicks = ffTicksFromSeconds(p->perchHold_s);
+  c.flipTimeoutTicks = ffTicksFromSeconds(p->flipTimeout_s);
+  c.flapTimeoutTicks = ffTicksFromSeconds(p->flapTimeout_s);
+  c.stuckTicks = ffTicksFromSeconds(p->stuckTime_s);
+  c.clipTicks = ffTicksFromSeconds(p->clipTime_s);
+  int err = ffCoreConfigCheck(&c);
+  if (err == FF_OK) {
+    *config = c;
+  }
+  return err;
+}
+
+static float ffClampF(float x, float limit)
+{
+  if (x > limit) {
+    return limit;
+  }
+  if (x < -limit) {
+    return -limit;
+  }
+  return x;
+}
+
+bool ffAdapterSampleFromSi(const float acc_g[3], const float gyro_dps[3],
+                           float roll_deg, float pitch_deg, uint32_t tick,
+                           uint8_t cmd, ffInput_t *in)
+{
+  if (in == NULL) {
+    return false;
+  }
+  in->tick = tick;
+  in->cmd = cmd;
+  bool ok = acc_g != NULL && gyro_dps != NULL && ffFinite(roll_deg) && ffFinite(pitch_deg) &&
+            roll_deg >= -180.0f && roll_deg <= 180.0f && pitch_deg >= -180.0f &&
+            pitch_deg <= 180.0f;
+  for (int i = 0; ok && i < 3; i++) {
+    ok = ffFinite(acc_g[i]) && ffFinite(gyro_dps[i]);
+  }
+  if (!ok) {
+    for (int i = 0; i < 3; i++) {
+      in->accQ16[i] = 0;
+      in->gyroQ16[i] = 0;
+    }
+    in->rollQ16 = 0;
+    in->pitchQ16 = 0;
+    in->valid = false;
+    return false;
+  }
+  for (int i = 0; i < 3; i++) {
+    in->accQ16[i] = ffRoundSat(ffClampF(acc_g[i], 16.0f), 65536.0f);
+    in->gyroQ16[i] = ffRoundSat(ffClampF(gyro_dps[i], 2000.0f), 65536.0f);
+  }
+  in->rollQ16 = ffRoundSat(roll_deg, 65536.0f);
+  in->pitchQ16 = ffRoundSat(pitch_deg, 65536.0f);
+  in->valid = true;
+  return true;
+}
+
+float ffAdapterRatioToUnit(uint16_t ratio)
+{
+  return (float)ratio / 65535.0f;
+}

@@ -1,0 +1,416 @@
+/*
+ * flipflap core: impact detector, phase machine, pitch tracking and the
+ * fixed-point pitch PD thrust law. See ff_core.h for the API and conventions.
+ *
+ * Impact detector: the deviation of the body acc vector from its running mean
+ * (an exponential mean with a time constant of 2^FF_MEAN_SHIFT ticks, updated
+ * in idle and approach, frozen from the impact on), as the Euclidean norm
+ * in g. A wall hit decelerates the vehicle: a large specific force along body
+ * -x (and, pitched nose-down, a part along -z), smoothed by the firmware's
+ * 30 Hz low-pass. Ordinary flight changes the specific force slowly (thrust
+ * steps settle during armDelay, drag grows with speed) and IMU noise is a
+ * few mg: the default 2 g keeps a margin of more than 2x over the test
+ * flights (tests/core/test_detector.py) and still sees a 0.5 m/s contact.
+ * The sample that first exceeds the threshold is the detection tick.
+ */
+#include "ff_core.h"
+
+#include "ff_q.h"
+
+#define FF_CORE_MAGIC 0x46463031u
+
+/* Running-mean time constant of the detector: 2^5 ticks = 0.32 s. */
+#define FF_MEAN_SHIFT 5u
+
+/* deg -> rad in Q0.32 (pi/180 * 2^32, rounded). */
+#define FF_DEG2RAD_Q32 74961321
+/* One tick in s, Q0.32 (0.01 * 2^32, rounded). */
+#define FF_DT_Q32 42949673
+/* Detector norm: Q16.16 g -> Q10 g before squaring (3 * (32 g in Q10)^2 < 2^32). */
+#define FF_DETECT_DROP_BITS 6u
+
+static int32_t ffDegToRadQ16(int32_t degQ16)
+{
+  return ffQMulShiftRoundSat(degQ16, FF_DEG2RAD_Q32, 32u);
+}
+
+static bool ffInRange(int32_t x, int32_t lo, int32_t hi)
+{
+  return x >= lo && x <= hi;
+}
+
+static bool ffTicksOk(uint32_t ticks)
+{
+  return ticks >= 1u && ticks <= FF_CFG_TICKS_MAX;
+}
+
+int ffCoreConfigCheck(const ffConfig_t *config)
+{
+  const ffConfig_t *c = config;
+  if (c == NULL) {
+    return FF_ERR_NULL;
+  }
+  if (c->strategy > (uint8_t)FF_STRATEGY_FLIP_AND_FLAP) {
+    return FF_ERR_STRATEGY;
+  }
+  if (!ffInRange(c->approachPitchQ16, 0, FF_CFG_APPROACH_PITCH_MAX_Q16)) {
+    return FF_ERR_APPROACH_PITCH;
+  }
+  /* approachThrust and flapThrustMax: every uint16 value is valid. */
+  if (!ffTicksOk(c->approachTicks)) {
+    return FF_ERR_APPROACH_DURATION;
+  }
+  if (!ffInRange(c->impactAccQ16, FF_CFG_IMPACT_ACC_MIN_Q16, FF_CFG_IMPACT_ACC_MAX_Q16)) {
+    return FF_ERR_IMPACT_ACC;
+  }
+  /* The detector must get armed before the approach times out. */
+  if (c->armTicks >= c->approachTicks) {
+    return FF_ERR_ARM_DELAY;
+  }
+  if (!ffInRange(c->kpQ16, 0, FF_CFG_GAIN_MAX_Q16)) {
+    return FF_ERR_KP;
+  }
+  if (!ffInRange(c->kdQ16, 0, FF_CFG_GAIN_MAX_Q16)) {
+    return FF_ERR_KD;
+  }
+  if (!ffInRange(c->pdFullScaleQ16, FF_CFG_PD_FULL_SCALE_MIN_Q16, FF_CFG_PD_FULL_SCALE_MAX_Q16)) {
+    return FF_ERR_PD_FULL_SCALE;
+  }
+  if (!ffInRange(c->thetaRefQ16, FF_CFG_THETA_REF_MIN_Q16, FF_CFG_THETA_REF_MAX_Q16)) {
+    return FF_ERR_THETA_REF;
+  }
+  if (!ffInRange(c->legAngleQ16, -FF_CFG_LEG_ANGLE_MAX_Q16, FF_CFG_LEG_ANGLE_MAX_Q16)) {
+    return FF_ERR_LEG_ANGLE;
+  }
+  if (!ffInRange(c->perchRateQ16, FF_CFG_PERCH_RATE_MIN_Q16, FF_CFG_PERCH_RATE_MAX_Q16)) {
+    return FF_ERR_PERCH_RATE;
+  }
+  if (!ffInRange(c->perchBandQ16, FF_CFG_PERCH_BAND_MIN_Q16, FF_CFG_PERCH_BAND_MAX_Q16)) {
+    return FF_ERR_PERCH_BAND;
+  }
+  if (!ffTicksOk(c->perchHoldTicks)) {
+    return FF_ERR_PERCH_HOLD;
+  }
+  if (!ffTicksOk(c->flipTimeoutTicks)) {
+    return FF_ERR_FLIP_TIMEOUT;
+  }
+  if (!ffTicksOk(c->flapTimeoutTicks)) {
+    return FF_ERR_FLAP_TIMEOUT;
+  }
+  if (!ffTicksOk(c->stuckTicks)) {
+    return FF_ERR_STUCK_TIME;
+  }
+  if (!ffTicksOk(c->clipTicks)) {
+    return FF_ERR_CLIP_TIME;
+  }
+  return FF_OK;
+}
+
+int ffCoreInit(ffCore_t *core, const ffConfig_t *config)
+{
+  if (core == NULL) {
+    return FF_ERR_NULL;
+  }
+  core->coeffs.magic = 0u;
+  ffCoreReset(core);
+  int err = ffCoreConfigCheck(config);
+  if (err != FF_OK) {
+    return err;
+  }
+  const ffConfig_t *c = config;
+  ffCoeffs_t *k = &core->coeffs;
+  k->strategy = c->strategy;
+  k->approachThrust = c->approachThrust;
+  k->flapThrustMax = c->flapThrustMax;
+  k->setpointPitchQ16 = -c->approachPitchQ16;
+  k->approachTicks = c->approachTicks;
+  k->armTicks = c->armTicks;
+  k->impactAccQ16 = c->impactAccQ16;
+  k->kpQ16 = c->kpQ16;
+  k->kdQ16 = c->kdQ16;
+  /* floor(2^32 / fullScale): 1 N of PD output -> this fraction of full,
+   * Q16.16; the full-scale range keeps it within 655 .. 6.6e6. Formed from
+   * (2^32 - 1) / fs in 32 bits (a hardware divide, no 64-bit helper call):
+   * one more when fs divides 2^32. */
+  uint32_t fs = (uint32_t)c->pdFullScaleQ16;
+  uint32_t inv = UINT32_MAX / fs;
+  if (UINT32_MAX - inv * fs == fs - 1u) {
+    inv++;
+  }
+  k->invFullScaleQ16 = (int32_t)inv;
+  k->thetaRefQ16 = ffDegToRadQ16(c->thetaRefQ16);
+  k->thetaOffsetQ16 = 90 * FF_Q16_ONE - c->legAngleQ16;
+  k->perchRateQ16 = ffDegToRadQ16(c->perchRateQ16);
+  k->perchBandQ16 = ffDegToRadQ16(c->perchBandQ16);
+  k->perchHoldTicks = c->perchHoldTicks;
+  k->flipTimeoutTicks = c->flipTimeoutTicks;
+  k->flapTimeoutTicks = c->flapTimeoutTicks;
+  k->stuckTicks = c->stuckTicks;
+  k->clipTicks = c->clipTicks;
+  k->magic = FF_CORE_MAGIC;
+  return FF_OK;
+}
+
+void ffCoreReset(ffCore_t *core)
+{
+  if (core == NULL) {
+    return;
+  }
+  ffState_t *s = &core->state;
+  for (int i = 0; i < 3; i++) {
+    s->lastAccQ16[i] = 0;
+    s->lastGyroQ16[i] = 0;
+    s->accMeanQ16[i] = 0;
+  }
+  s->lastEstPitchQ16 = 0;
+  s->pitchQ16 = 0;
+  s->lastTick = 0u;
+  s->impactTick = 0u;
+  s->phaseTicks = 0u;
+  s->settleTicks = 0u;
+  s->stuckTicks = 0u;
+  s->clipTicks = 0u;
+  s->phase = (uint8_t)FF_PHASE_IDLE;
+  s->abortReason = (uint8_t)FF_ABORT_NONE;
+  s->haveSample = false;
+  s->haveTick = false;
+  s->impact = false;
+  s->flapArmed = false;
+}
+
+static uint32_t ffIncSat(uint32_t n)
+{
+  return (n == UINT32_MAX) ? n : n + 1u;
+}
+
+static void ffEnter(ffState_t *s, ffPhase_t phase)
+{
+  s->phase = (uint8_t)phase;
+  s->phaseTicks = 0u;
+  s->settleTicks = 0u;
+}
+
+static void ffAbort(ffState_t *s, ffAbort_t reason)
+{
+  ffEnter(s, FF_PHASE_ABORT);
+  s->abortReason = (uint8_t)reason;
+}
+
+/* Euclidean norm of a vector of Q16.16 g (each |v[i]| <= 32 g), through Q10
+ * so the squares fit 32 bits. */
+static int32_t ffNormQ16(const int32_t v[3])
+{
+  uint32_t sum = 0u;
+  for (int i = 0; i < 3; i++) {
+    int32_t d10 = ffQ16ShiftRightRound(v[i], FF_DETECT_DROP_BITS); /* |d10| <= 2^15 */
+    sum += (uint32_t)(d10 * d10);
+  }
+  return (int32_t)(ffUSqrt32(sum) << FF_DETECT_DROP_BITS);
+}
+
+static void ffOutputOff(ffOutput_t *out)
+{
+  out->mode = (uint8_t)FF_MODE_OFF;
+  out->setpointPitchQ16 = 0;
+  out->setpointThrust = 0u;
+  for (int i = 0; i < 4; i++) {
+    out->motorRatio[i] = 0u;
+  }
+  out->flapThrust = 0u;
+}
+
+void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
+{
+  if (out == NULL) {
+    return;
+  }
+  ffOutputOff(out);
+  out->impactTick = 0u;
+  out->detectQ16 = 0;
+  out->thetaQ16 = 0;
+  out->thetaRateQ16 = 0;
+  out->pitchQ16 = 0;
+  out->pTermQ16 = 0;
+  out->dTermQ16 = 0;
+  if (core == NULL || in == NULL || core->coeffs.magic != FF_CORE_MAGIC) {
+    out->phase = (uint8_t)FF_PHASE_ABORT;
+    out->abortReason = (uint8_t)FF_ABORT_INPUT;
+    return;
+  }
+  const ffCoeffs_t *k = &core->coeffs;
+  ffState_t *s = &core->state;
+
+  /* Never trust the sample: clamp the IMU to its clip limits, reject attitude
+   * outside +-180 deg. */
+  int32_t acc[3];
+  int32_t gyro[3];
+  bool clipped = false;
+  for (int i = 0; i < 3; i++) {
+    acc[i] = ffQ16Clamp(in->accQ16[i], -FF_ACC_CLIP_Q16, FF_ACC_CLIP_Q16);
+    gyro[i] = ffQ16Clamp(in->gyroQ16[i], -FF_GYRO_CLIP_Q16, FF_GYRO_CLIP_Q16);
+    clipped = clipped || acc[i] == FF_ACC_CLIP_Q16 || acc[i] == -FF_ACC_CLIP_Q16 ||
+              gyro[i] == FF_GYRO_CLIP_Q16 || gyro[i] == -FF_GYRO_CLIP_Q16;
+  }
+  bool valid = in->valid && ffInRange(in->rollQ16, -FF_ATTITUDE_MAX_Q16, FF_ATTITUDE_MAX_Q16) &&
+               ffInRange(in->pitchQ16, -FF_ATTITUDE_MAX_Q16, FF_ATTITUDE_MAX_Q16);
+  bool tickOk = !s->haveTick || in->tick == s->lastTick + 1u;
+  s->lastTick = in->tick;
+  s->haveTick = true;
+
+  if (valid) {
+    if (!s->haveSample) {
+      /* Start the mean at the first sample, not at zero. (The stuck count
+       * compares it with the zeroed state: one count at most, for an all-zero
+       * first sample.) */
+      for (int i = 0; i < 3; i++) {
+        s->accMeanQ16[i] = acc[i];
+      }
+      s->haveSample = true;
+    }
+    bool same = true;
+    for (int i = 0; i < 3; i++) {
+      same = same && acc[i] == s->lastAccQ16[i] && gyro[i] == s->lastGyroQ16[i];
+      s->lastAccQ16[i] = acc[i];
+      s->lastGyroQ16[i] = gyro[i];
+    }
+    s->stuckTicks = same ? ffIncSat(s->stuckTicks) : 0u;
+    s->clipTicks = clipped ? ffIncSat(s->clipTicks) : 0u;
+  }
+
+  /* |acc|, |mean| <= 16 g, so each deviation fits and stays within 32 g. */
+  int32_t devQ16[3];
+  for (int i = 0; i < 3; i++) {
+    devQ16[i] = acc[i] - s->accMeanQ16[i];
+  }
+  int32_t detectQ16 = ffNormQ16(devQ16);
+  /* theta = 90 deg + pitch - legAngle and d(pitch)/dt = -gyro.y (gyro.y > 0
+   * is nose-down), so d(theta)/dt = -gyro.y, in rad/s. */
+  int32_t rateQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DEG2RAD_Q32, 32u);
+  int32_t pitchStepQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DT_Q32, 32u);
+  int32_t estPitchQ16 = valid ? in->pitchQ16 : s->lastEstPitchQ16;
+
+  uint8_t cmd = in->cmd;
+  ffPhase_t phase = (ffPhase_t)s->phase;
+  bool active = phase == FF_PHASE_APPROACH || phase == FF_PHASE_IMPACT ||
+                phase == FF_PHASE_FLIP || phase == FF_PHASE_FLAP;
+  if (active) {
+    ffAbort_t reason = FF_ABORT_NONE;
+    if (!valid) {
+      reason = FF_ABORT_INPUT;
+    } else if (!tickOk) {
+      reason = FF_ABORT_TICK;
+    } else if (s->stuckTicks >= k->stuckTicks) {
+      reason = FF_ABORT_SENSOR_STUCK;
+    } else if (s->clipTicks >= k->clipTicks) {
+      reason = FF_ABORT_SENSOR_CLIPPED;
+    } else if (cmd == (uint8_t)FF_CMD_STOP) {
+      reason = FF_ABORT_STOP;
+    }
+    if (reason != FF_ABORT_NONE) {
+      ffAbort(s, reason);
+      active = false;
+    }
+  }
+
+  phase = (ffPhase_t)s->phase;
+  if (active) {
+    s->phaseTicks = ffIncSat(s->phaseTicks);
+  }
+  switch (phase) {
+    case FF_PHASE_IDLE:
+      if (cmd == (uint8_t)FF_CMD_START && valid) {
+        ffEnter(s, FF_PHASE_APPROACH);
+      }
+      break;
+    case FF_PHASE_APPROACH:
+      if (s->phaseTicks >= k->armTicks && detectQ16 > k->impactAccQ16) {
+        ffEnter(s, FF_PHASE_IMPACT);
+        s->impactTick = in->tick;
+        s->impact = true;
+        /* The estimator already sees the hit through its accelerometer: start
+         * from the previous tick's estimate (this tick's rotation is added
+         * below). */
+        s->pitchQ16 = s->lastEstPitchQ16;
+      } else if (s->phaseTicks >= k->approachTicks) {
+        ffAbort(s, FF_ABORT_APPROACH_TIMEOUT);
+      }
+      break;
+    default:
+      break;
+  }
+  /* Pitch from the impact on: integrated gyro from the pre-impact estimate
+   * (valid past 90 deg, where the Euler pitch folds). */
+  if (s->impact && valid) {
+    s->pitchQ16 = ffQ16AddSat(s->pitchQ16, pitchStepQ16);
+  }
+  if (valid && !s->impact) {
+    s->lastEstPitchQ16 = estPitchQ16;
+    for (int i = 0; i < 3; i++) {
+      s->accMeanQ16[i] += ffQ16ShiftRightRound(devQ16[i], FF_MEAN_SHIFT);
+    }
+  }
+
+  int32_t pitchOutQ16 = (s->impact) ? s->pitchQ16 : estPitchQ16;
+  int32_t thetaQ16 = ffDegToRadQ16(ffQ16AddSat(pitchOutQ16, k->thetaOffsetQ16));
+
+  if (phase == FF_PHASE_IMPACT) {
+    ffEnter(s, FF_PHASE_FLIP);
+    phase = FF_PHASE_FLIP;
+  }
+  bool flip = phase == FF_PHASE_FLIP;
+  if (flip && k->strategy == (uint8_t)FF_STRATEGY_FLIP_AND_FLAP) {
+    /* Flap on the turn from flipping up (theta falling faster than the
+     * settled bound) to swinging down (theta rising). */
+    if (rateQ16 < -k->perchRateQ16) {
+      s->flapArmed = true;
+    }
+    if (s->flapArmed && rateQ16 > 0) {
+      ffEnter(s, FF_PHASE_FLAP);
+    } else if (s->phaseTicks >= k->flipTimeoutTicks) {
+      ffAbort(s, FF_ABORT_FLIP_TIMEOUT);
+    }
+  } else if (flip || phase == FF_PHASE_FLAP) {
+    /* The flip strategy's swing and the flap phase both end settled: slow,
+     * near the reference, and held (a vehicle hanging on its foot feels
+     * about 1 g; one that came off and falls feels about 0 g). */
+    bool settled = ffQ16AbsSat(rateQ16) < k->perchRateQ16 &&
+                   ffQ16AbsSat(ffQ16SubSat(thetaQ16, k->thetaRefQ16)) < k->perchBandQ16 &&
+                   ffQ16AbsSat(ffNormQ16(acc) - FF_Q16_ONE) < FF_PERCH_ACC_TOL_Q16;
+    s->settleTicks = settled ? ffIncSat(s->settleTicks) : 0u;
+    if (s->settleTicks >= k->perchHoldTicks) {
+      ffEnter(s, FF_PHASE_PERCHED);
+    } else if (s->phaseTicks >= (flip ? k->flipTimeoutTicks : k->flapTimeoutTicks)) {
+      ffAbort(s, flip ? FF_ABORT_FLIP_TIMEOUT : FF_ABORT_FLAP_TIMEOUT);
+    }
+  }
+
+  /* PD thrust law: u = kd*rate - kp*(thetaRef - theta) [N]. */
+  int32_t pTermQ16 = ffQ16MulSat(k->kpQ16, ffQ16SubSat(thetaQ16, k->thetaRefQ16));
+  int32_t dTermQ16 = ffQ16MulSat(k->kdQ16, rateQ16);
+  int32_t uQ16 = ffQ16AddSat(pTermQ16, dTermQ16);
+  /* fraction of full in Q16.16, clamped to [0, 1], then scaled by the UQ0.16
+   * maximum: 65536 * 65535 + 32768 < 2^32, result <= 65535. */
+  uint32_t fracQ16 = (uint32_t)ffQ16Clamp(ffQ16MulSat(uQ16, k->invFullScaleQ16), 0, FF_Q16_ONE);
+  uint16_t flapThrust = (uint16_t)((fracQ16 * k->flapThrustMax + 32768u) >> 16);
+
+  phase = (ffPhase_t)s->phase;
+  out->phase = (uint8_t)phase;
+  out->abortReason = s->abortReason;
+  if (phase == FF_PHASE_APPROACH) {
+    out->mode = (uint8_t)FF_MODE_ATTITUDE;
+    out->setpointPitchQ16 = k->setpointPitchQ16;
+    out->setpointThrust = k->approachThrust;
+  } else if (phase == FF_PHASE_FLAP) {
+    out->mode = (uint8_t)FF_MODE_MOTORS;
+    out->motorRatio[1] = flapThrust;
+    out->motorRatio[2] = flapThrust;
+    out->flapThrust = flapThrust;
+  }
+  out->impactTick = s->impactTick;
+  out->detectQ16 = detectQ16;
+  out->thetaQ16 = thetaQ16;
+  out->thetaRateQ16 = rateQ16;
+  out->pitchQ16 = pitchOutQ16;
+  out->pTermQ16 = pTermQ16;
+  out->dTermQ16 = dTermQ16;
+}

@@ -1,0 +1,124 @@
+/**
+ * flipflap core types: the fixed-point configuration (ffConfig_t), the
+ * caller-owned context (ffCore_t) and the limits every config field must lie
+ * in. Included by ff_core.h; callers treat ffCore_t as opaque storage.
+ *
+ * Formats: Q16 = signed Q16.16 (65536 = 1.0 of the unit beside it);
+ * UQ0.16 = unsigned, 65535 = full; "Ticks" = 100 Hz samples (10 ms each).
+ */
+#ifndef FF_CORE_TYPES_H
+#define FF_CORE_TYPES_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/** One unit in Q16.16. */
+#define FF_Q16_ONE 65536
+
+/* IMU clip limits of the CF2.0's MPU-9250 as configured by the firmware. */
+#define FF_ACC_CLIP_Q16 (16 * FF_Q16_ONE)      /* Q16.16 g, +-16 g */
+#define FF_GYRO_CLIP_Q16 (2000 * FF_Q16_ONE)   /* Q16.16 deg/s, +-2000 deg/s */
+#define FF_ATTITUDE_MAX_Q16 (180 * FF_Q16_ONE) /* Q16.16 deg, |roll|,|pitch| beyond -> invalid */
+/* Perched needs | |acc| - 1 g | below this: held on the foot, not falling. */
+#define FF_PERCH_ACC_TOL_Q16 (FF_Q16_ONE / 2)  /* Q16.16 g */
+
+/*
+ * Config limits, inclusive, in the config's own units (Q16.16 of the unit,
+ * or ticks). The adapter converts SI params and lets ffCoreConfigCheck judge
+ * them, so these numbers are the only statement of the allowed ranges (the
+ * Python side reads them through cffi).
+ */
+#define FF_CFG_TICKS_MAX 6000u                          /* ticks, 60 s for every duration */
+#define FF_CFG_APPROACH_PITCH_MAX_Q16 (60 * FF_Q16_ONE) /* Q16.16 deg, min 0 */
+#define FF_CFG_APPROACH_THRUST_MAX 65535u               /* thrust command, min 0 */
+#define FF_CFG_IMPACT_ACC_MIN_Q16 (FF_Q16_ONE / 2)      /* Q16.16 g, 0.5 g */
+#define FF_CFG_IMPACT_ACC_MAX_Q16 (16 * FF_Q16_ONE)     /* Q16.16 g, 16 g */
+#define FF_CFG_GAIN_MAX_Q16 (100 * FF_Q16_ONE)          /* Q16.16 N/rad or N s/rad, min 0 */
+#define FF_CFG_PD_FULL_SCALE_MIN_Q16 655                /* Q16.16 N, 0.01 N */
+#define FF_CFG_PD_FULL_SCALE_MAX_Q16 (100 * FF_Q16_ONE) /* Q16.16 N, 100 N */
+#define FF_CFG_THETA_REF_MIN_Q16 (90 * FF_Q16_ONE)      /* Q16.16 deg */
+#define FF_CFG_THETA_REF_MAX_Q16 (270 * FF_Q16_ONE)     /* Q16.16 deg */
+#define FF_CFG_LEG_ANGLE_MAX_Q16 (90 * FF_Q16_ONE)      /* Q16.16 deg, range +-max */
+#define FF_CFG_PERCH_RATE_MIN_Q16 1                     /* Q16.16 deg/s, > 0 */
+#define FF_CFG_PERCH_RATE_MAX_Q16 (1000 * FF_Q16_ONE)   /* Q16.16 deg/s */
+#define FF_CFG_PERCH_BAND_MIN_Q16 1                     /* Q16.16 deg, > 0 */
+#define FF_CFG_PERCH_BAND_MAX_Q16 (90 * FF_Q16_ONE)     /* Q16.16 deg */
+
+/** The fixed-point configuration, built by ffAdapterConfigFromParams. */
+typedef struct {
+  uint8_t strategy;           /* ffStrategy_t */
+  uint16_t approachThrust;    /* thrust command 0..65535 during the approach */
+  uint16_t flapThrustMax;     /* UQ0.16 motor ratio at full PD output (65535 = full) */
+  int32_t approachPitchQ16;   /* Q16.16 deg, nose-down pitch flown into the wall, >= 0 */
+  uint32_t approachTicks;     /* ticks, approach longer than this aborts, >= 1 */
+  int32_t impactAccQ16;       /* Q16.16 g, impact detector threshold */
+  uint32_t armTicks;          /* ticks, detector disarmed after start, < approachTicks */
+  int32_t kpQ16;              /* Q16.16 N/rad, PD proportional gain */
+  int32_t kdQ16;              /* Q16.16 N s/rad, PD derivative gain */
+  int32_t pdFullScaleQ16;     /* Q16.16 N, PD output mapped to flapThrustMax */
+  int32_t thetaRefQ16;        /* Q16.16 deg, perch reference (paper angle) */
+  int32_t legAngleQ16;        /* Q16.16 deg, leg line vs body -x */
+  int32_t perchRateQ16;       /* Q16.16 deg/s, settled rate bound, > 0 */
+  int32_t perchBandQ16;       /* Q16.16 deg, settled angle band, > 0 */
+  uint32_t perchHoldTicks;    /* ticks settled -> perched, >= 1 */
+  uint32_t flipTimeoutTicks;  /* ticks, longest flip phase, >= 1 */
+  uint32_t flapTimeoutTicks;  /* ticks, longest flap phase, >= 1 */
+  uint32_t stuckTicks;        /* ticks with every IMU channel unchanged -> fault, >= 1 */
+  uint32_t clipTicks;         /* ticks with an IMU channel at its clip limit -> fault, >= 1 */
+} ffConfig_t;
+
+/** Coefficients derived once by ffCoreInit; constant while stepping. */
+typedef struct {
+  uint32_t magic;             /* FF_CORE_MAGIC once a valid config was accepted */
+  uint8_t strategy;           /* ffStrategy_t */
+  uint16_t approachThrust;    /* thrust command 0..65535 */
+  uint16_t flapThrustMax;     /* UQ0.16 */
+  int32_t setpointPitchQ16;   /* Q16.16 deg, setpoint frame: -approachPitch */
+  uint32_t approachTicks;     /* ticks */
+  uint32_t armTicks;          /* ticks */
+  int32_t impactAccQ16;       /* Q16.16 g */
+  int32_t kpQ16;              /* Q16.16 N/rad */
+  int32_t kdQ16;              /* Q16.16 N s/rad */
+  int32_t invFullScaleQ16;    /* Q16.16 1/N: PD output -> fraction of full (65536 = 1) */
+  int32_t thetaRefQ16;        /* Q16.16 rad */
+  int32_t thetaOffsetQ16;     /* Q16.16 deg, 90 - legAngle: theta = pitch + offset */
+  int32_t perchRateQ16;       /* Q16.16 rad/s */
+  int32_t perchBandQ16;       /* Q16.16 rad */
+  uint32_t perchHoldTicks;    /* ticks */
+  uint32_t flipTimeoutTicks;  /* ticks */
+  uint32_t flapTimeoutTicks;  /* ticks */
+  uint32_t stuckTicks;        /* ticks */
+  uint32_t clipTicks;         /* ticks */
+} ffCoeffs_t;
+
+/** Everything that changes while stepping (kept <= 128 bytes). */
+typedef struct {
+  int32_t lastAccQ16[3];      /* Q16.16 g, previous valid sample (stuck check) */
+  int32_t lastGyroQ16[3];     /* Q16.16 deg/s, previous valid sample (stuck check) */
+  int32_t accMeanQ16[3];      /* Q16.16 g, running mean of acc before the impact */
+  int32_t lastEstPitchQ16;    /* Q16.16 deg, estimator pitch of the previous valid tick */
+  int32_t pitchQ16;           /* Q16.16 deg, gyro-tracked pitch after the impact */
+  uint32_t lastTick;          /* tick of the previous step */
+  uint32_t impactTick;        /* tick of the detected impact, 0 if none */
+  uint32_t phaseTicks;        /* ticks since the current phase was entered (saturating) */
+  uint32_t settleTicks;       /* consecutive settled ticks (saturating) */
+  uint32_t stuckTicks;        /* consecutive ticks with every IMU channel repeated */
+  uint32_t clipTicks;         /* consecutive ticks with an IMU channel at its limit */
+  uint8_t phase;              /* ffPhase_t */
+  uint8_t abortReason;        /* ffAbort_t */
+  bool haveSample;            /* lastAcc/lastGyro/accMean hold a sample */
+  bool haveTick;              /* lastTick holds a tick */
+  bool impact;                /* the impact happened: pitch is gyro-tracked */
+  bool flapArmed;             /* flip-up seen (theta rate < -perchRate) */
+} ffState_t;
+
+_Static_assert(sizeof(ffState_t) <= 128, "ffState_t must stay within 128 bytes");
+
+/** The caller-owned context: one per vehicle. */
+typedef struct {
+  ffCoeffs_t coeffs;
+  ffState_t state;
+} ffCore_t;
+
+#endif /* FF_CORE_TYPES_H */

@@ -1,0 +1,148 @@
+"""Params and config: every field refused below and above its range, as NaN and as infinity, by its own code."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from host_tools.errors import UsageError
+from sim_harness.core import Core, CoreParams, param_ranges
+
+# field: (just below the range, just above it, lowest accepted, highest accepted)
+EDGES: dict[str, tuple[float, float, float, float]] = {
+    "approachPitch_deg": (-0.001, 60.001, 0.0, 60.0),
+    "approachThrust": (-0.5, 65535.5, 0.0, 65535.0),
+    "approachDuration_s": (0.004, 60.006, 0.01, 60.0),
+    "impactAcc_g": (0.499, 16.001, 0.5, 16.0),
+    "armDelay_s": (-0.001, 4.0, 0.0, 3.99),  # below approachDuration_s (4 s)
+    "kp": (-1e-6, 100.001, 0.0, 100.0),
+    "kd": (-0.001, 100.5, 0.0, 100.0),
+    "pdFullScale_N": (0.0099, 100.001, 0.01, 100.0),
+    "flapThrustMax": (-0.001, 1.001, 0.0, 1.0),
+    "thetaRef_deg": (89.999, 270.001, 90.0, 270.0),
+    "legAngle_deg": (-90.001, 90.001, -90.0, 90.0),
+    "perchRate_dps": (0.0, 1000.001, 1e-3, 1000.0),
+    "perchBand_deg": (-1.0, 90.001, 1e-3, 90.0),
+    "perchHold_s": (0.0, 60.01, 0.01, 60.0),
+    "flipTimeout_s": (-1.0, 61.0, 0.01, 60.0),
+    "flapTimeout_s": (0.004, 1e9, 0.01, 60.0),
+    "stuckTime_s": (0.0, 60.006, 0.01, 60.0),
+    "clipTime_s": (-0.01, 1e30, 0.01, 60.0),
+}
+NUMERIC = [f.name for f in dataclasses.fields(CoreParams) if f.name != "strategy"]
+
+
+def _error_of(ff, params: CoreParams) -> str:
+    ffi, lib = ff
+    from sim_harness.core import _c_params
+
+    cfg = ffi.new("ffConfig_t *")
+    return ffi.string(lib.ffErrorName(lib.ffAdapterConfigFromParams(_c_params(params), cfg))).decode()
+
+
+def test_that_every_numeric_param_has_edges_under_test():
+    assert sorted(EDGES) == sorted(NUMERIC) == sorted(param_ranges())
+
+
+def test_that_the_defaults_are_the_papers_and_valid():
+    p = CoreParams()
+    assert (p.kp, p.kd, p.approachPitch_deg, p.approachThrust) == (0.1, 1.5, 30.0, 52000.0)
+    assert (p.pdFullScale_N, p.flapThrustMax, p.thetaRef_deg, p.legAngle_deg) == (10.0, 1.0, 180.0, 0.0)
+    assert p.strategy == "flip-and-flap"
+    Core(p)
+
+
+@pytest.mark.parametrize("name", NUMERIC)
+@pytest.mark.parametrize("side", ["below", "above"])
+def test_that_a_param_out_of_range_is_refused_by_its_own_error_naming_the_range(ff, name, side):
+    below, above, _, _ = EDGES[name]
+    params = dataclasses.replace(CoreParams(), **{name: below if side == "below" else above})
+    assert _error_of(ff, params) == name
+    with pytest.raises(UsageError, match=rf"core param {name} = .* out of range: allowed "):
+        Core(params)
+
+
+@pytest.mark.parametrize("name", NUMERIC)
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_that_a_non_finite_param_is_refused_by_its_own_error(ff, name, value):
+    params = dataclasses.replace(CoreParams(), **{name: value})
+    assert _error_of(ff, params) == name
+    with pytest.raises(UsageError, match=rf"core param {name} = .* not a finite number"):
+        Core(params)
+
+
+@pytest.mark.parametrize("name", NUMERIC)
+def test_that_the_range_ends_are_accepted(ff, name):
+    _, _, lo, hi = EDGES[name]
+    base = CoreParams(armDelay_s=0.0) if name == "approachDuration_s" else CoreParams()
+    for v in (lo, hi):
+        assert _error_of(ff, dataclasses.replace(base, **{name: v})) == "ok", (name, v)
+
+
+def test_that_an_unknown_strategy_is_refused(ff):
+    ffi, lib = ff
+    with pytest.raises(UsageError, match="strategy = 'flap' unknown: allowed flip, flip-and-flap"):
+        Core(CoreParams(strategy="flap"))
+    p = ffi.new("ffParams_t *")
+    lib.ffAdapterParamsDefault(p)
+    p.strategy = 2
+    assert lib.ffAdapterConfigFromParams(p, ffi.new("ffConfig_t *")) == lib.FF_ERR_STRATEGY
+
+
+def test_that_a_refused_params_block_leaves_the_config_untouched(ff):
+    ffi, lib = ff
+    p = ffi.new("ffParams_t *")
+    lib.ffAdapterParamsDefault(p)
+    p.kd = -1.0
+    cfg = ffi.new("ffConfig_t *")
+    cfg.kpQ16 = 12345
+    assert lib.ffAdapterConfigFromParams(p, cfg) == lib.FF_ERR_KD
+    assert cfg.kpQ16 == 12345
+    assert lib.ffAdapterConfigFromParams(ffi.NULL, cfg) == lib.FF_ERR_NULL
+    assert lib.ffAdapterConfigFromParams(p, ffi.NULL) == lib.FF_ERR_NULL
+
+
+# The core checks its fixed-point config itself too (a caller may bypass the adapter).
+Q16 = 65536
+CONFIG_EDGES = {  # field: (error, a value below, a value above)
+    "approachPitchQ16": ("approachPitch_deg", -1, 60 * Q16 + 1),
+    "approachTicks": ("approachDuration_s", 0, 6001),
+    "impactAccQ16": ("impactAcc_g", Q16 // 2 - 1, 16 * Q16 + 1),
+    "armTicks": ("armDelay_s", None, 400),
+    "kpQ16": ("kp", -1, 100 * Q16 + 1),
+    "kdQ16": ("kd", -(2**31), 2**31 - 1),
+    "pdFullScaleQ16": ("pdFullScale_N", 654, 100 * Q16 + 1),
+    "thetaRefQ16": ("thetaRef_deg", 90 * Q16 - 1, 270 * Q16 + 1),
+    "legAngleQ16": ("legAngle_deg", -90 * Q16 - 1, 90 * Q16 + 1),
+    "perchRateQ16": ("perchRate_dps", 0, 1000 * Q16 + 1),
+    "perchBandQ16": ("perchBand_deg", 0, 90 * Q16 + 1),
+    "perchHoldTicks": ("perchHold_s", 0, 6001),
+    "flipTimeoutTicks": ("flipTimeout_s", 0, 2**32 - 1),
+    "flapTimeoutTicks": ("flapTimeout_s", 0, 6001),
+    "stuckTicks": ("stuckTime_s", 0, 6001),
+    "clipTicks": ("clipTime_s", 0, 6001),
+}
+
+
+@pytest.mark.parametrize("field", sorted(CONFIG_EDGES))
+def test_that_the_core_refuses_each_config_field_out_of_range(ff, field):
+    ffi, lib = ff
+    from sim_harness.core import config_from_params
+
+    error, below, above = CONFIG_EDGES[field]
+    for value in (below, above):
+        if value is None:
+            continue
+        cfg = config_from_params(CoreParams())
+        setattr(cfg, field, value)
+        assert ffi.string(lib.ffErrorName(lib.ffCoreConfigCheck(cfg))).decode() == error, (field, value)
+        core = ffi.new("ffCore_t *")
+        assert ffi.string(lib.ffErrorName(lib.ffCoreInit(core, cfg))).decode() == error
+
+
+def test_that_the_config_check_covers_every_error_code(ff):
+    _, lib = ff
+    named = {e for e, _, _ in CONFIG_EDGES.values()} | {"strategy", "approachThrust", "flapThrustMax"}
+    assert len(named) == lib.FF_ERR_COUNT - 2  # all but ok and null

@@ -1,0 +1,135 @@
+"""Sensor faults and bad samples: each ends an active maneuver in abort with motors off."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from core_drive import APPROACH, HOVER, Drive
+
+
+def _approaching(**params) -> Drive:
+    d = Drive(**params)
+    d.start()
+    return d
+
+
+def test_that_a_stuck_imu_aborts_after_the_stuck_time():
+    d = _approaching()
+    n = d.ticks(d.params.stuckTime_s)
+    d.step(APPROACH, pitch=-30.0, jitter=False)
+    for _ in range(n - 1):
+        assert d.step(APPROACH, pitch=-30.0, jitter=False).phase == "approach"
+    out = d.step(APPROACH, pitch=-30.0, jitter=False)
+    assert (out.phase, out.abort_reason, out.mode) == ("abort", "sensor_stuck", "off")
+
+
+def test_that_one_live_channel_is_enough_to_not_be_stuck():
+    d = _approaching()
+    for i in range(3 * d.ticks(d.params.stuckTime_s)):
+        gyro = (0.0, 0.0, 0.01 * (i % 2))  # only gyro.z changes
+        assert d.step(APPROACH, gyro=gyro, pitch=-30.0, jitter=False).phase == "approach"
+
+
+@pytest.mark.parametrize("acc, gyro", [
+    ((16.0, 0.0, 1.0), (0.0, 0.0, 0.0)),      # at the acc clip limit
+    ((0.0, 0.0, -40.0), (0.0, 0.0, 0.0)),     # beyond it: saturated to -16 g
+    ((0.0, 0.0, 1.2), (0.0, 2000.0, 0.0)),    # at the gyro clip limit
+    ((0.0, 0.0, 1.2), (-1e6, 0.0, 0.0)),      # far beyond it
+])
+def test_that_a_value_pinned_at_the_clip_limit_aborts_after_the_clip_time(acc, gyro):
+    d = _approaching(impactAcc_g=16.0, armDelay_s=3.0)  # keep the detector out of the way
+    n = d.ticks(d.params.clipTime_s)
+    for _ in range(n - 1):
+        assert d.step(acc, gyro=gyro, pitch=-30.0).phase == "approach"
+    out = d.step(acc, gyro=gyro, pitch=-30.0)
+    assert (out.phase, out.abort_reason, out.mode) == ("abort", "sensor_clipped", "off")
+
+
+def test_that_a_short_clip_like_an_impact_peak_is_no_fault():
+    d = _approaching(impactAcc_g=16.0, armDelay_s=3.0)
+    for _ in range(3):
+        for _ in range(d.ticks(d.params.clipTime_s) - 1):
+            d.step((0.0, 0.0, 16.0), pitch=-30.0)
+        assert d.step(APPROACH, pitch=-30.0).phase == "approach"
+
+
+def test_that_just_below_the_clip_limit_is_no_fault():
+    d = _approaching(impactAcc_g=16.0, armDelay_s=3.0)
+    for _ in range(3 * d.ticks(d.params.clipTime_s)):
+        assert d.step((0.0, 0.0, 15.999), gyro=(0.0, 1999.9, 0.0), pitch=-30.0).phase == "approach"
+
+
+@pytest.mark.parametrize("jump", [0, 2, -1, 1000])
+def test_that_a_repeated_or_jumping_tick_aborts(jump):
+    d = _approaching()
+    d.step(APPROACH, pitch=-30.0)
+    out = d.step(APPROACH, pitch=-30.0, tick=d.tick + jump)
+    assert (out.phase, out.abort_reason, out.mode) == ("abort", "tick", "off")
+
+
+def test_that_the_tick_may_wrap_around_32_bits():
+    d = Drive()
+    d.step(tick=2**32 - 2)
+    d.step(cmd="start", tick=2**32 - 1)
+    assert d.step(APPROACH, pitch=-30.0, tick=0).phase == "approach"
+    assert d.step(APPROACH, pitch=-30.0, tick=1).phase == "approach"
+
+
+@pytest.mark.parametrize("bad", [
+    dict(acc=(math.nan, 0.0, 1.0)), dict(acc=(0.0, math.inf, 1.0)), dict(gyro=(0.0, -math.inf, 0.0)),
+    dict(gyro=(math.nan, 0.0, 0.0)), dict(pitch=math.nan), dict(roll=math.inf),
+    dict(pitch=180.5), dict(roll=-200.0),
+])
+def test_that_an_invalid_sample_aborts_with_motors_off(bad):
+    d = _approaching()
+    kw = dict(acc=APPROACH, pitch=-30.0)
+    kw.update(bad)
+    out = d.step(**kw)
+    assert (out.phase, out.abort_reason, out.mode, out.motor) == ("abort", "input", "off", (0.0,) * 4)
+
+
+def test_that_faults_in_idle_keep_the_core_idle_and_start_needs_a_valid_sample():
+    d = Drive()
+    for _ in range(50):
+        d.step((16.0, 0.0, 1.0), jitter=False)  # clipped and stuck
+    d.step(HOVER, tick=d.tick + 5)  # jump
+    out = d.step(HOVER, pitch=math.nan, cmd="start")
+    assert out.phase == "idle"
+    assert d.step(HOVER, cmd="start").phase == "approach"
+
+
+def test_that_a_core_without_a_valid_config_keeps_motors_off(ff):
+    ffi, lib = ff
+    core = ffi.new("ffCore_t *")
+    cfg = ffi.new("ffConfig_t *")  # all zero: approachTicks 0 is out of range
+    assert lib.ffCoreInit(core, cfg) == lib.FF_ERR_APPROACH_DURATION
+    inp = ffi.new("ffInput_t *")
+    lib.ffAdapterSampleFromSi([0.0, 0.0, 1.0], [0.0, 0.0, 0.0], 0.0, 0.0, 1, lib.FF_CMD_START, inp)
+    out = ffi.new("ffOutput_t *")
+    lib.ffCoreStep(core, inp, out)
+    assert (out.phase, out.abortReason, out.mode) == (lib.FF_PHASE_ABORT, lib.FF_ABORT_INPUT, lib.FF_MODE_OFF)
+    assert list(out.motorRatio) == [0, 0, 0, 0]
+    lib.ffCoreStep(ffi.NULL, inp, out)
+    assert out.phase == lib.FF_PHASE_ABORT
+    lib.ffCoreStep(core, ffi.NULL, out)
+    assert out.abortReason == lib.FF_ABORT_INPUT
+    lib.ffCoreStep(core, inp, ffi.NULL)  # nothing to write: must not crash
+    assert lib.ffCoreInit(ffi.NULL, cfg) == lib.FF_ERR_NULL
+    assert lib.ffCoreInit(core, ffi.NULL) == lib.FF_ERR_NULL
+
+
+def test_that_the_core_clamps_raw_samples_that_bypass_the_adapter(ff):
+    ffi, lib = ff
+    from sim_harness.core import Core
+
+    core = Core()
+    inp = ffi.new("ffInput_t *")
+    inp.valid = True
+    inp.accQ16 = [2**31 - 1, -(2**31), 0]
+    inp.gyroQ16 = [0, -(2**31), 0]
+    inp.tick = 1
+    out = core.step_fixed(inp)
+    assert out.theta_rate_radps == pytest.approx(2000.0 * math.pi / 180.0, abs=1e-3)
+    assert out.phase == "idle"
