@@ -80,6 +80,28 @@ FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("pm.vbat", "FLOAT", "V", "battery voltage"),
 )
 
+# Simulation-only truth signals (group "sim"), written beside the firmware
+# names so a simulated trial carries what no flight log can.
+SIM_LOGS: tuple[Var, ...] = (
+    Var("sim.theta", "FLOAT", "deg", "true paper angle of the leg line"),
+    Var("sim.pitch", "FLOAT", "deg", "true body pitch, nose up positive"),
+    Var("sim.pitchRate", "FLOAT", "deg/s", "true body pitch rate, nose up positive"),
+    Var("sim.normalForce", "FLOAT", "N", "wall normal force on the foot (positive pushes)"),
+    Var("sim.shearForce", "FLOAT", "N", "wall shear force on the foot"),
+    Var("sim.magnetDemand", "FLOAT", "N", "pull the magnet must hold"),
+    Var("sim.held", "FLOAT", "", "1 while the foot is held by the magnet"),
+    Var("sim.footHeight", "FLOAT", "m", "foot distance from the wall"),
+    Var("sim.bodyForce", "FLOAT", "N", "wall contact force on the body"),
+    Var("sim.x", "FLOAT", "m", "CoM position normal to the wall"),
+    Var("sim.z", "FLOAT", "m", "CoM height"),
+    Var("sim.thrustRear", "FLOAT", "N", "rear-pair thrust"),
+    Var("sim.thrustFront", "FLOAT", "N", "front-pair thrust"),
+    Var("sim.energy", "FLOAT", "J", "mechanical energy"),
+    Var("sim.accTrue.x", "FLOAT", "g", "true body x specific force"),
+    Var("sim.accTrue.z", "FLOAT", "g", "true body z specific force"),
+)
+SIM_EVENTS: tuple[str, ...] = ("sim.caught", "sim.released")
+
 # App params (group APP_GROUP); field is the ffParams_t member they set.
 @dataclass(frozen=True)
 class Param:

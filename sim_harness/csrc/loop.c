@@ -1,0 +1,273 @@
+/* The closed loop of ffsim_loop.h: plant -> IMU -> adapter -> core -> motors -> plant. */
+#include <math.h>
+#include <string.h>
+
+#include "ffsim_loop.h"
+
+/* The foot or a body corner closing on the wall faster than this is an impact: fine steps [m/s]. */
+#define FFSIM_CLOSING_MPS 0.1
+
+double ffsimMotorThrust(const ffsimLoopConfig_t *cfg, double ratio) {
+  if (!(ratio > 0.0)) {
+    return 0.0;
+  }
+  if (ratio > 1.0) {
+    ratio = 1.0;
+  }
+  if (cfg->thrustMap == 1) {
+    double u = ratio * 65535.0;
+    return cfg->thrustScale * (2.130295e-11 * u * u + 1.032633e-6 * u + 5.484560e-4);
+  }
+  if (ratio < cfg->minRatio) {
+    return 0.0;
+  }
+  return cfg->thrustScale * ratio * cfg->thrustMax_N;
+}
+
+double ffsimMotorPower(const ffsimLoopConfig_t *cfg, double thrust_N) {
+  if (!(thrust_N > 0.0)) {
+    return 0.0;
+  }
+  return cfg->powerFull_W * pow(thrust_N / cfg->thrustMax_N, 1.5);
+}
+
+void ffsimLoopInit(ffsimLoop_t *sim, const double *p, const double q[FFSIM_NQ], const double qd[FFSIM_NQ],
+                   const ffsimImuConfig_t *imuCfg, uint64_t seed) {
+  memset(sim, 0, sizeof(*sim));
+  for (int i = 0; i < FFSIM_NQ; i++) {
+    sim->plant.q[i] = q[i];
+    sim->plant.qd[i] = qd[i];
+  }
+  sim->plant.armed = 1;
+  sim->plant.footH_m = INFINITY;
+  sim->plant.bodyMinH_m = INFINITY;
+  sim->hold = 1.0; /* flying steadily when the trial starts */
+  sim->holdCmd = 1.0;
+  sim->firstCatch_s = -1.0;
+  sim->firstRelease_s = -1.0;
+  sim->divergeT_s = -1.0;
+  sim->tCaught_s = -1.0;
+  ffsimImuInit(&sim->imu, imuCfg, seed, q[2]);
+  sim->energy0_J = ffsimEnergy(p, &sim->plant);
+}
+
+static int stateBad(const ffsimPlant_t *x) {
+  for (int i = 0; i < FFSIM_NQ; i++) {
+    if (!isfinite(x->q[i]) || !isfinite(x->qd[i])) {
+      return 1;
+    }
+    if (fabs(x->qd[i]) > 1e4) {
+      return 2;
+    }
+  }
+  if (fabs(x->q[0]) > 1e3 || fabs(x->q[1]) > 1e3) {
+    return 2;
+  }
+  return 0;
+}
+
+/* One millisecond of plant + IMU; returns nonzero when the run diverged. */
+static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg,
+                            const ffsimImuConfig_t *imuCfg) {
+  ffsimPlant_t *x = &sim->plant;
+  double remaining = 1e-3;
+  double g = p[FFSIM_P_G];
+  double target[4];
+  for (int i = 0; i < 4; i++) {
+    target[i] = ffsimMotorThrust(cfg, sim->motorCmd[i]);
+  }
+  sim->upperMs = 0;
+  while (remaining > 1e-12) {
+    /* Fine steps where impacts set the accuracy: the free foot or a body corner closing on the
+     * wall (a resting body, barely moving, keeps the coarse step), and just after a catch. */
+    int fine = (!x->held && x->footH_m < cfg->fineGap_m && x->footHd_mps < -FFSIM_CLOSING_MPS) ||
+               (x->held && sim->t_s - sim->tCaught_s < cfg->fineAfterCatch_s) ||
+               (x->bodyMinH_m < cfg->fineGap_m && x->bodyMinHd_mps < -FFSIM_CLOSING_MPS);
+    double dt = fine ? cfg->dtFine_s : cfg->dtCoarse_s;
+    if (fine) {
+      sim->fineSteps++;
+    } else {
+      sim->coarseSteps++;
+    }
+    if (dt > remaining) {
+      dt = remaining;
+    }
+    if (dt != sim->motorDt) {
+      sim->motorDt = dt;
+      sim->motorK = 1.0 - exp(-dt / cfg->motorTau_s);
+    }
+    double kMotor = sim->motorK;
+    ffsimInput_t u;
+    for (int i = 0; i < 4; i++) {
+      sim->motorF_N[i] += kMotor * (target[i] - sim->motorF_N[i]);
+      u.thrust_N[i] = sim->motorF_N[i];
+    }
+    sim->hold += kMotor * (sim->holdCmd - sim->hold);
+    u.holdForce_N[0] = 0.0;
+    u.holdForce_N[1] = sim->hold * cfg->holdWeight_N;
+    double tau = cfg->attFF_Nm - cfg->attKp * (x->q[2] - cfg->attTarget_rad) - cfg->attKd * x->qd[2];
+    if (tau > cfg->attTauMax_Nm) {
+      tau = cfg->attTauMax_Nm;
+    } else if (tau < -cfg->attTauMax_Nm) {
+      tau = -cfg->attTauMax_Nm;
+    }
+    u.holdTorque_Nm = sim->hold * tau;
+    int event = ffsimPlantStep(x, p, &u, dt);
+    /* Both judged on the state the step started from, before a release cleared the hold. */
+    if (x->upperTouch) {
+      sim->upperMs = 1;
+    }
+    if (x->demand_N > sim->peakDemand_N) {
+      sim->peakDemand_N = x->demand_N;
+    }
+    sim->t_s += dt;
+    remaining -= dt;
+    if (event == 1) {
+      sim->catches++;
+      sim->tCaught_s = sim->t_s;
+      if (sim->firstCatch_s < 0.0) {
+        sim->firstCatch_s = sim->t_s;
+      }
+    } else if (event == 2) {
+      sim->releases++;
+      if (sim->firstRelease_s < 0.0) {
+        sim->firstRelease_s = sim->t_s;
+      }
+    }
+    sim->extWork_J += x->extPower_W * dt;
+    int bad = stateBad(x);
+    if (bad) {
+      sim->diverged = bad;
+      sim->divergeT_s = sim->t_s;
+      return bad;
+    }
+    /* True specific force and rate at the body's IMU, body axes, firmware units. */
+    double acc[3], gyro[3];
+    ffsimPlantToFirmware(x->accBody_mps2, x->q[2], x->qd[2], g, acc, gyro);
+    ffsimImuHw(&sim->imu, imuCfg, acc, gyro, dt);
+  }
+  ffsimImuSample(&sim->imu, imuCfg);
+  if (sim->impactSeen) {
+    /* Electrical energy at 1 ms resolution (the motor lag is >= 1 ms). */
+    double power = sim->hold * 4.0 * ffsimMotorPower(cfg, ffsimMotorThrust(cfg, sim->approachRatio));
+    for (int i = 0; i < 4; i++) {
+      power += ffsimMotorPower(cfg, sim->motorF_N[i]);
+    }
+    sim->elecEnergy_J += power * 1e-3;
+  }
+  return 0;
+}
+
+static void recordMs(const ffsimLoop_t *sim, const double *p, double *row) {
+  const ffsimPlant_t *x = &sim->plant;
+  double g = p[FFSIM_P_G];
+  row[FFSIM_R_T] = sim->t_s;
+  for (int i = 0; i < 3; i++) {
+    row[FFSIM_R_ACCX + i] = sim->imu.acc_g[i];
+    row[FFSIM_R_GYROX + i] = sim->imu.gyro_dps[i];
+  }
+  row[FFSIM_R_ESTPITCH] = sim->imu.estPitchOut_deg;
+  for (int i = 0; i < FFSIM_NQ; i++) {
+    row[FFSIM_R_X + i] = x->q[i];
+  }
+  row[FFSIM_R_PHID] = x->qd[2];
+  row[FFSIM_R_THETA] = ffsimThetaWall(p, x->q);
+  row[FFSIM_R_FOOTH] = x->footH_m;
+  row[FFSIM_R_FN] = x->footFn_N;
+  row[FFSIM_R_FT] = x->footFt_N;
+  row[FFSIM_R_DEMAND] = x->demand_N;
+  row[FFSIM_R_BODYFN] = x->bodyFn_N;
+  row[FFSIM_R_HELD] = x->held;
+  for (int i = 0; i < 4; i++) {
+    row[FFSIM_R_F1 + i] = sim->motorF_N[i];
+  }
+  row[FFSIM_R_ENERGY] = ffsimEnergy(p, x);
+  row[FFSIM_R_EXTWORK] = sim->extWork_J;
+  row[FFSIM_R_HOLD] = sim->hold;
+  row[FFSIM_R_POWER] = sim->elecEnergy_J;
+  double acc[3], gyro[3];
+  ffsimPlantToFirmware(x->accBody_mps2, x->q[2], x->qd[2], g, acc, gyro);
+  row[FFSIM_R_TRUEACCX] = acc[0];
+  row[FFSIM_R_TRUEACCZ] = acc[2];
+  row[FFSIM_R_UPPER] = sim->upperMs;
+  row[FFSIM_R_VX] = x->qd[0];
+  row[FFSIM_R_VZ] = x->qd[1];
+}
+
+int ffsimCoreTick(ffCore_t *core, const ffsimImu_t *imu, uint32_t tick, double t_s, double motorCmd[4],
+                  double *holdCmd, double *approachRatio, double *c) {
+  float acc[3], gyro[3];
+  for (int i = 0; i < 3; i++) {
+    acc[i] = (float)imu->acc_g[i];
+    gyro[i] = (float)imu->gyro_dps[i];
+  }
+  uint8_t cmd = tick == 0 ? (uint8_t)FF_CMD_START : (uint8_t)FF_CMD_NONE;
+  ffInput_t in;
+  ffOutput_t out;
+  bool valid = ffAdapterSampleFromSi(acc, gyro, 0.0f, (float)imu->estPitchOut_deg, tick, cmd, &in);
+  ffCoreStep(core, &in, &out);
+  if (out.mode == FF_MODE_ATTITUDE) {
+    *holdCmd = 1.0;
+    *approachRatio = out.setpointThrust / 65535.0;
+    for (int i = 0; i < 4; i++) {
+      motorCmd[i] = 0.0;
+    }
+  } else if (out.mode == FF_MODE_MOTORS) {
+    *holdCmd = 0.0;
+    for (int i = 0; i < 4; i++) {
+      motorCmd[i] = out.motorRatio[i] / 65535.0;
+    }
+  } else {
+    *holdCmd = 0.0;
+    for (int i = 0; i < 4; i++) {
+      motorCmd[i] = 0.0;
+    }
+  }
+  c[FFSIM_C_T] = t_s;
+  c[FFSIM_C_PHASE] = out.phase;
+  c[FFSIM_C_MODE] = out.mode;
+  c[FFSIM_C_ABORT] = out.abortReason;
+  for (int i = 0; i < 4; i++) {
+    c[FFSIM_C_M1 + i] = out.mode == FF_MODE_ATTITUDE ? out.setpointThrust / 65535.0 : motorCmd[i];
+  }
+  c[FFSIM_C_SPTHRUST] = out.mode == FF_MODE_ATTITUDE ? out.setpointThrust : 0.0;
+  c[FFSIM_C_SPPITCH] = out.mode == FF_MODE_ATTITUDE ? out.setpointPitchQ16 / 65536.0 : 0.0;
+  c[FFSIM_C_FLAP] = out.flapThrust / 65535.0;
+  c[FFSIM_C_IMPACTTICK] = out.impactTick;
+  c[FFSIM_C_DETECT] = out.detectQ16 / 65536.0;
+  c[FFSIM_C_THETA] = out.thetaQ16 / 65536.0;
+  c[FFSIM_C_THETARATE] = out.thetaRateQ16 / 65536.0;
+  c[FFSIM_C_PITCH] = out.pitchQ16 / 65536.0;
+  c[FFSIM_C_PTERM] = out.pTermQ16 / 65536.0;
+  c[FFSIM_C_DTERM] = out.dTermQ16 / 65536.0;
+  c[FFSIM_C_VALID] = valid ? 1.0 : 0.0;
+  return out.impactTick != 0u;
+}
+
+int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg, const ffsimImuConfig_t *imuCfg,
+                 ffCore_t *core, int nTicks, double *rec, double *coreRec) {
+  for (int k = 0; k < nTicks; k++) {
+    double *c = coreRec + (size_t)k * FFSIM_C_COUNT;
+    if (ffsimCoreTick(core, &sim->imu, sim->tick, sim->t_s, sim->motorCmd, &sim->holdCmd, &sim->approachRatio, c)) {
+      sim->impactSeen = 1;
+    }
+    sim->tick++;
+    for (int ms = 0; ms < 10; ms++) {
+      int bad = plantMillisecond(sim, p, cfg, imuCfg);
+      double *row = rec + ((size_t)k * 10 + (size_t)ms) * FFSIM_R_COUNT;
+      recordMs(sim, p, row);
+      if (!bad && row[FFSIM_R_ENERGY] - sim->extWork_J > sim->energy0_J + cfg->energyTol_J) {
+        bad = 3;
+        sim->diverged = 3;
+        sim->divergeT_s = sim->t_s;
+      }
+      if (bad) {
+        for (int r = ms + 1; r < 10; r++) {
+          memcpy(rec + ((size_t)k * 10 + (size_t)r) * FFSIM_R_COUNT, row, sizeof(double) * FFSIM_R_COUNT);
+        }
+        return k + 1;
+      }
+    }
+  }
+  return nTicks;
+}

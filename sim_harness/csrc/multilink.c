@@ -1,0 +1,520 @@
+/*
+ * The multilink planar plant: the equations of sim_harness/multilink.py (read its docstring for the
+ * frames, the contact/adhesion law and the integrator), written for speed. A point on the chain is
+ * the body CoM plus segments l_s u(psi_k + off_s), psi_0 = body angle, psi_k = psi_0 + a1 + .. + ak.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "ffsim.h"
+
+#define NQ FFSIM_NQ
+
+static const char *const paramNames[FFSIM_NPARAMS] = {
+    "m0", "m1", "m2", "m3", "m4", "i0", "i1", "i2", "i3", "i4", "l1", "l2", "l3", "l4",
+    "k1", "k2", "k3", "k4", "b1", "b2", "b3", "b4", "r1", "r2", "r3", "r4",
+    "mountX", "mountZ", "bodyL", "bodyH", "kn", "dn", "ds", "holdDn", "holdKs", "adhesion",
+    "capture", "bodyMu", "lawHeld", "alphaRad", "g", "rotorX", "paperTorque", "legLength", "bodyDn"};
+
+int ffsimParamIndex(const char *name) {
+  for (int i = 0; i < FFSIM_NPARAMS; i++) {
+    if (strcmp(name, paramNames[i]) == 0) {
+      return i;
+    }
+  }
+  return -1;
+}
+
+/* Segment i: the vector (lc, ls) in the frame of link k (lc along the link, ls across it). */
+typedef struct {
+  int n;
+  int k[6];
+  double lc[6];
+  double ls[6];
+} segs_t;
+
+typedef struct {
+  double psi[5];
+  double w[5];
+  double c[5];
+  double s[5];
+} chain_t;
+
+static void chainInit(const double q[NQ], const double qd[NQ], chain_t *ch) {
+  ch->psi[0] = q[2];
+  ch->w[0] = qd ? qd[2] : 0.0;
+  for (int k = 1; k < 5; k++) {
+    ch->psi[k] = ch->psi[k - 1] + q[2 + k];
+    ch->w[k] = ch->w[k - 1] + (qd ? qd[2 + k] : 0.0);
+  }
+  for (int k = 0; k < 5; k++) {
+    ch->c[k] = cos(ch->psi[k]);
+    ch->s[k] = sin(ch->psi[k]);
+  }
+}
+
+static void segsBody(segs_t *sg, double bx, double bz) {
+  sg->n = 1;
+  sg->k[0] = 0;
+  sg->lc[0] = bx;
+  sg->ls[0] = bz;
+}
+
+/* which: 0 = body CoM, 1..4 = leg link CoM, 5 = foot tip. */
+static void segsChain(const double *p, int which, segs_t *sg) {
+  if (which == 0) {
+    sg->n = 0;
+    return;
+  }
+  segsBody(sg, p[FFSIM_P_MOUNTX], p[FFSIM_P_MOUNTZ]);
+  int full = which == 5 ? 4 : which - 1;
+  for (int k = 1; k <= full; k++) {
+    sg->k[sg->n] = k;
+    sg->lc[sg->n] = p[FFSIM_P_L1 + k - 1];
+    sg->ls[sg->n] = 0.0;
+    sg->n++;
+  }
+  if (which < 5) {
+    sg->k[sg->n] = which;
+    sg->lc[sg->n] = 0.5 * p[FFSIM_P_L1 + which - 1];
+    sg->ls[sg->n] = 0.0;
+    sg->n++;
+  }
+}
+
+/* Position, velocity, Jacobian (row-major 2 x NQ) and bias acceleration of a chain point. */
+static void pointKin(const double q[NQ], const double qd[NQ], const chain_t *ch, const segs_t *sg,
+                     double pos[2], double vel[2], double jac[2 * NQ], double accBias[2]) {
+  memset(jac, 0, sizeof(double) * 2 * NQ);
+  jac[0] = 1.0;
+  jac[NQ + 1] = 1.0;
+  pos[0] = q[0];
+  pos[1] = q[1];
+  accBias[0] = accBias[1] = 0.0;
+  for (int i = 0; i < sg->n; i++) {
+    int k = sg->k[i];
+    /* The segment in world axes: R(psi_k) (lc, ls). */
+    double vx = sg->lc[i] * ch->c[k] - sg->ls[i] * ch->s[k];
+    double vz = sg->lc[i] * ch->s[k] + sg->ls[i] * ch->c[k];
+    pos[0] += vx;
+    pos[1] += vz;
+    for (int col = 2; col <= 2 + k; col++) {
+      jac[col] -= vz;
+      jac[NQ + col] += vx;
+    }
+    double w2 = ch->w[k] * ch->w[k];
+    accBias[0] -= w2 * vx;
+    accBias[1] -= w2 * vz;
+  }
+  if (vel) {
+    vel[0] = vel[1] = 0.0;
+    for (int col = 0; col < NQ; col++) {
+      vel[0] += jac[col] * qd[col];
+      vel[1] += jac[NQ + col] * qd[col];
+    }
+  }
+}
+
+/* out += J^T F for a 2 x NQ Jacobian. */
+static void addJtF(const double jac[2 * NQ], double fx, double fz, double out[NQ]) {
+  for (int col = 0; col < NQ; col++) {
+    out[col] += jac[col] * fx + jac[NQ + col] * fz;
+  }
+}
+
+/* D += J^T (c n n^T) J as the outer product of r = J^T n. */
+static void addDamp(const double jac[2 * NQ], double nx, double nz, double c, double d[NQ * NQ]) {
+  double r[NQ];
+  for (int col = 0; col < NQ; col++) {
+    r[col] = jac[col] * nx + jac[NQ + col] * nz;
+  }
+  for (int i = 0; i < NQ; i++) {
+    for (int j = 0; j < NQ; j++) {
+      d[i * NQ + j] += c * r[i] * r[j];
+    }
+  }
+}
+
+/* Mass matrix (when m is not NULL), c (moved to the left side) and gravity force in one pass. */
+/* The rates come in through ch (chainInit with qd). */
+static void linkTermsCh(const double *p, const double q[NQ], const chain_t *ch, double m[NQ * NQ], double c[NQ],
+                        double g[NQ]) {
+  if (m) {
+    memset(m, 0, sizeof(double) * NQ * NQ);
+  }
+  memset(c, 0, sizeof(double) * NQ);
+  memset(g, 0, sizeof(double) * NQ);
+  double pos[2], ab[2], jac[2 * NQ];
+  segs_t sg;
+  for (int j = 0; j < 5; j++) {
+    segsChain(p, j, &sg);
+    pointKin(q, NULL, ch, &sg, pos, NULL, jac, ab);
+    double mass = p[FFSIM_P_M0 + j];
+    addJtF(jac, mass * ab[0], mass * ab[1], c);
+    addJtF(jac, 0.0, -mass * p[FFSIM_P_G], g);
+    if (!m) {
+      continue;
+    }
+    double inertia = p[FFSIM_P_I0 + j];
+    /* Only columns 0, 1 and 2..2+j are non-zero for link j. */
+    int last = 2 + j;
+    for (int a = 0; a <= last; a++) {
+      for (int b = a; b <= last; b++) {
+        double v = mass * (jac[a] * jac[b] + jac[NQ + a] * jac[NQ + b]);
+        if (a >= 2) {
+          v += inertia;
+        }
+        m[a * NQ + b] += v;
+      }
+    }
+  }
+  if (m) {
+    for (int a = 0; a < NQ; a++) {
+      for (int b = 0; b < a; b++) {
+        m[a * NQ + b] = m[b * NQ + a];
+      }
+    }
+  }
+}
+
+static void massMatrixCh(const double *p, const double q[NQ], const chain_t *ch, double m[NQ * NQ]) {
+  double c[NQ], g[NQ];
+  linkTermsCh(p, q, ch, m, c, g);
+}
+
+void ffsimMassMatrix(const double *p, const double q[NQ], double m[NQ * NQ]) {
+  chain_t ch;
+  chainInit(q, NULL, &ch);
+  massMatrixCh(p, q, &ch, m);
+}
+
+void ffsimBiasForces(const double *p, const double q[NQ], const double qd[NQ], double c[NQ]) {
+  chain_t ch;
+  double g[NQ];
+  chainInit(q, qd, &ch);
+  linkTermsCh(p, q, &ch, NULL, c, g);
+}
+
+void ffsimGravityForces(const double *p, const double q[NQ], double g[NQ]) {
+  chain_t ch;
+  double c[NQ], qd[NQ] = {0};
+  chainInit(q, qd, &ch);
+  linkTermsCh(p, q, &ch, NULL, c, g);
+}
+
+/*
+ * d collects what the step treats implicitly: the dampers, plus dt times the contact springs (so
+ * that M + dt d is the linearly implicit Euler matrix for them; dt = 0 gives the damping alone).
+ */
+static void forcesCh(const double *p, ffsimPlant_t *x, const ffsimInput_t *u, const chain_t *ch,
+                     double f[NQ], double d[NQ * NQ], double fext[NQ], double m[NQ * NQ], double dt) {
+  const double *q = x->q;
+  const double *qd = x->qd;
+  double c[NQ], g[NQ];
+  linkTermsCh(p, q, ch, m, c, g);
+  memset(d, 0, sizeof(double) * NQ * NQ);
+  memset(fext, 0, sizeof(double) * NQ);
+  for (int i = 0; i < NQ; i++) {
+    f[i] = g[i] - c[i];
+  }
+  for (int i = 0; i < 4; i++) {
+    f[3 + i] -= p[FFSIM_P_K1 + i] * (q[3 + i] - p[FFSIM_P_R1 + i]) + p[FFSIM_P_B1 + i] * qd[3 + i];
+    d[(3 + i) * NQ + 3 + i] += p[FFSIM_P_B1 + i];
+  }
+  double zbx = -ch->s[0], zbz = ch->c[0];
+  double pos[2], vel[2], jac[2 * NQ], ab[2];
+  segs_t sg;
+  double front = u->thrust_N[0] + u->thrust_N[3];
+  double rear = u->thrust_N[1] + u->thrust_N[2];
+  if (front != 0.0) {
+    segsBody(&sg, p[FFSIM_P_ROTORX], 0.0);
+    pointKin(q, qd, ch, &sg, pos, vel, jac, ab);
+    addJtF(jac, front * zbx, front * zbz, fext);
+  }
+  if (p[FFSIM_P_PAPERTORQUE] > 0.5) {
+    fext[2] += -0.5 * p[FFSIM_P_LEGLENGTH] * rear;
+  } else if (rear != 0.0) {
+    segsBody(&sg, -p[FFSIM_P_ROTORX], 0.0);
+    pointKin(q, qd, ch, &sg, pos, vel, jac, ab);
+    addJtF(jac, rear * zbx, rear * zbz, fext);
+  }
+  fext[0] += u->holdForce_N[0];
+  fext[1] += u->holdForce_N[1];
+  fext[2] += u->holdTorque_Nm;
+  for (int i = 0; i < NQ; i++) {
+    f[i] += fext[i];
+  }
+
+  double alpha = p[FFSIM_P_ALPHA];
+  double nx = -cos(alpha), nz = sin(alpha);
+  double tx = sin(alpha), tz = cos(alpha);
+  double kn = p[FFSIM_P_KN], adhesion = p[FFSIM_P_ADHESION];
+  segsChain(p, 5, &sg);
+  pointKin(q, qd, ch, &sg, pos, vel, jac, ab);
+  double h = pos[0] * nx + pos[1] * nz, hd = vel[0] * nx + vel[1] * nz;
+  double s = pos[0] * tx + pos[1] * tz, sd = vel[0] * tx + vel[1] * tz;
+  double fn = 0.0, ft = 0.0, dnImp = 0.0, dsImp = 0.0;
+  if (p[FFSIM_P_LAWHELD] > 0.5) {
+    if (x->held) {
+      fn = -(kn * h + p[FFSIM_P_HOLDDN] * hd);
+      ft = -(p[FFSIM_P_HOLDKS] * (s - x->anchorS_m) + p[FFSIM_P_DS] * sd);
+      dnImp = p[FFSIM_P_HOLDDN] + dt * kn;
+      dsImp = p[FFSIM_P_DS] + dt * p[FFSIM_P_HOLDKS];
+    }
+  } else if (h <= 0.0) {
+    fn = -(kn * h + p[FFSIM_P_DN] * hd);
+    ft = -p[FFSIM_P_DS] * sd;
+    dsImp = p[FFSIM_P_DS];
+    if (fn < -adhesion) {
+      fn = -adhesion;
+    } else {
+      dnImp = p[FFSIM_P_DN] + dt * kn;
+    }
+  } else if (h < p[FFSIM_P_CAPTURE]) {
+    fn = -adhesion;
+  }
+  addJtF(jac, fn * nx + ft * tx, fn * nz + ft * tz, f);
+  if (dnImp > 0.0) {
+    addDamp(jac, nx, nz, dnImp, d);
+  }
+  if (dsImp > 0.0) {
+    addDamp(jac, tx, tz, dsImp, d);
+  }
+  x->footH_m = h;
+  x->footHd_mps = hd;
+  x->footS_m = s;
+  x->footFn_N = fn;
+  x->footFt_N = ft;
+  x->demand_N = fn < 0.0 ? -fn : 0.0;
+  double footX = pos[0], footZ = pos[1];
+
+  double hx = 0.5 * p[FFSIM_P_BODYL], hz = 0.5 * p[FFSIM_P_BODYH];
+  const double corners[4][2] = {{hx, -hz}, {hx, hz}, {-hx, hz}, {-hx, -hz}};
+  x->bodyFn_N = 0.0;
+  x->upperTouch = 0;
+  x->bodyMinH_m = INFINITY;
+  for (int i = 0; i < 4; i++) {
+    /* Height first (cheap); the Jacobian only for a corner in the wall. */
+    double cx = q[0] + corners[i][0] * ch->c[0] - corners[i][1] * ch->s[0];
+    double cz = q[1] + corners[i][0] * ch->s[0] + corners[i][1] * ch->c[0];
+    double bh = cx * nx + cz * nz;
+    if (bh < x->bodyMinH_m) {
+      x->bodyMinH_m = bh;
+      /* Its normal rate: v_CoM + omega x r, r = (cx - X, cz - Z). */
+      double w = qd[2];
+      x->bodyMinHd_mps = (qd[0] - w * (cz - q[1])) * nx + (qd[1] + w * (cx - q[0])) * nz;
+    }
+    if (bh < 0.0) {
+      segsBody(&sg, corners[i][0], corners[i][1]);
+      pointKin(q, qd, ch, &sg, pos, vel, jac, ab);
+      double fnc = -(kn * bh + p[FFSIM_P_BODYDN] * (vel[0] * nx + vel[1] * nz));
+      if (fnc > 0.0) {
+        double vs = vel[0] * tx + vel[1] * tz;
+        double ftc = -p[FFSIM_P_BODYMU] * fnc * tanh(vs / 1e-3);
+        addJtF(jac, fnc * nx + ftc * tx, fnc * nz + ftc * tz, f);
+        addDamp(jac, nx, nz, p[FFSIM_P_BODYDN] + dt * kn, d);
+        x->bodyFn_N += fnc;
+        if (x->held && (q[0] - footX) * tx + (q[1] - footZ) * tz > 0.0) {
+          x->upperTouch = 1;
+        }
+      }
+    }
+  }
+}
+
+void ffsimForces(const double *p, ffsimPlant_t *x, const ffsimInput_t *u, double f[NQ], double d[NQ * NQ]) {
+  chain_t ch;
+  double fext[NQ];
+  chainInit(x->q, x->qd, &ch);
+  forcesCh(p, x, u, &ch, f, d, fext, NULL, 0.0);
+}
+
+/* Solve A y = b in place for symmetric positive definite A (Cholesky); returns 0 if not SPD. */
+static int cholSolve(double a[NQ * NQ], double b[NQ]) {
+  for (int j = 0; j < NQ; j++) {
+    double s = a[j * NQ + j];
+    for (int k = 0; k < j; k++) {
+      s -= a[j * NQ + k] * a[j * NQ + k];
+    }
+    if (!(s > 0.0)) {
+      return 0;
+    }
+    double ljj = sqrt(s);
+    a[j * NQ + j] = ljj;
+    for (int i = j + 1; i < NQ; i++) {
+      double t = a[i * NQ + j];
+      for (int k = 0; k < j; k++) {
+        t -= a[i * NQ + k] * a[j * NQ + k];
+      }
+      a[i * NQ + j] = t / ljj;
+    }
+  }
+  for (int i = 0; i < NQ; i++) {
+    double t = b[i];
+    for (int k = 0; k < i; k++) {
+      t -= a[i * NQ + k] * b[k];
+    }
+    b[i] = t / a[i * NQ + i];
+  }
+  for (int i = NQ - 1; i >= 0; i--) {
+    double t = b[i];
+    for (int k = i + 1; k < NQ; k++) {
+      t -= a[k * NQ + i] * b[k];
+    }
+    b[i] = t / a[i * NQ + i];
+  }
+  return 1;
+}
+
+static int contactUpdate(const double *p, ffsimPlant_t *x) {
+  if (p[FFSIM_P_LAWHELD] > 0.5) {
+    if (x->held && x->demand_N > p[FFSIM_P_ADHESION]) {
+      x->held = 0;
+      x->armed = 0;
+      return 2;
+    }
+    if (!x->held) {
+      if (x->footH_m > 0.0) {
+        x->armed = 1;
+      } else if (x->armed) {
+        x->held = 1;
+        x->anchorS_m = x->footS_m;
+        return 1;
+      }
+    }
+    return 0;
+  }
+  int on = x->footH_m <= p[FFSIM_P_CAPTURE];
+  if (on != x->held) {
+    x->held = on;
+    return on ? 1 : 2;
+  }
+  return 0;
+}
+
+/*
+ * The held law's catch: a plastic impulse that stops the foot tip, along and across the wall, as a
+ * magnet foot lands (the paper's pivot premise). Over the catch the joint dampers make the leg
+ * rigid, so the impulse acts on A = M + FFSIM_CATCH_S * Bjoints (the implicit step's matrix over a
+ * catch of that duration), not on M alone, which would spin the 2 g foot instead of stopping the
+ * vehicle: dqd = -A^-1 J^T (J A^-1 J^T)^-1 J qd.
+ */
+#define FFSIM_CATCH_S 1e-3
+
+static void catchImpulse(const double *p, ffsimPlant_t *x, chain_t *ch) {
+  double m[NQ * NQ], pos[2], vel[2], jac[2 * NQ], ab[2];
+  double mij[2][NQ];
+  segs_t sg;
+  segsChain(p, 5, &sg);
+  pointKin(x->q, x->qd, ch, &sg, pos, vel, jac, ab);
+  for (int r = 0; r < 2; r++) {
+    massMatrixCh(p, x->q, ch, m);
+    for (int i = 0; i < 4; i++) {
+      m[(3 + i) * NQ + 3 + i] += FFSIM_CATCH_S * p[FFSIM_P_B1 + i];
+    }
+    for (int i = 0; i < NQ; i++) {
+      mij[r][i] = jac[r * NQ + i];
+    }
+    if (!cholSolve(m, mij[r])) {
+      return;
+    }
+  }
+  double a00 = 0.0, a01 = 0.0, a11 = 0.0;
+  for (int i = 0; i < NQ; i++) {
+    a00 += jac[i] * mij[0][i];
+    a01 += jac[i] * mij[1][i];
+    a11 += jac[NQ + i] * mij[1][i];
+  }
+  double det = a00 * a11 - a01 * a01;
+  if (!(det > 0.0)) {
+    return;
+  }
+  double l0 = (a11 * vel[0] - a01 * vel[1]) / det;
+  double l1 = (-a01 * vel[0] + a00 * vel[1]) / det;
+  for (int i = 0; i < NQ; i++) {
+    x->qd[i] -= mij[0][i] * l0 + mij[1][i] * l1;
+  }
+  chainInit(x->q, x->qd, ch);
+}
+
+int ffsimPlantStep(ffsimPlant_t *x, const double *p, const ffsimInput_t *u, double dt) {
+  chain_t ch;
+  double f[NQ], d[NQ * NQ], a[NQ * NQ], fext[NQ];
+  chainInit(x->q, x->qd, &ch);
+  forcesCh(p, x, u, &ch, f, d, fext, a, dt);
+  double qdBefore[2] = {x->qd[0], x->qd[1]};
+  int event = contactUpdate(p, x);
+  if (event == 1 && p[FFSIM_P_LAWHELD] > 0.5) {
+    catchImpulse(p, x, &ch);
+  }
+  if (event) {
+    forcesCh(p, x, u, &ch, f, d, fext, a, dt);
+  }
+  for (int i = 0; i < NQ * NQ; i++) {
+    a[i] += dt * d[i];
+  }
+  for (int i = 0; i < NQ; i++) {
+    f[i] *= dt;
+  }
+  if (!cholSolve(a, f)) {
+    for (int i = 0; i < NQ; i++) {
+      x->qd[i] = NAN;
+    }
+    return event;
+  }
+  /* The body's acceleration over the step, a catch impulse included (the IMU sees its area). */
+  x->accBody_mps2[0] = (x->qd[0] + f[0] - qdBefore[0]) / dt;
+  x->accBody_mps2[1] = (x->qd[1] + f[1] - qdBefore[1]) / dt;
+  double power = 0.0;
+  for (int i = 0; i < NQ; i++) {
+    x->qd[i] += f[i];
+    x->q[i] += dt * x->qd[i];
+    power += fext[i] * x->qd[i];
+  }
+  x->extPower_W = power;
+  return event;
+}
+
+double ffsimEnergy(const double *p, const ffsimPlant_t *x) {
+  chain_t ch;
+  double m[NQ * NQ], pos[2], jac[2 * NQ], ab[2];
+  segs_t sg;
+  chainInit(x->q, x->qd, &ch);
+  massMatrixCh(p, x->q, &ch, m);
+  double e = 0.0;
+  for (int i = 0; i < NQ; i++) {
+    for (int j = 0; j < NQ; j++) {
+      e += 0.5 * x->qd[i] * m[i * NQ + j] * x->qd[j];
+    }
+  }
+  for (int j = 0; j < 5; j++) {
+    segsChain(p, j, &sg);
+    pointKin(x->q, NULL, &ch, &sg, pos, NULL, jac, ab);
+    e += p[FFSIM_P_M0 + j] * p[FFSIM_P_G] * pos[1];
+  }
+  for (int i = 0; i < 4; i++) {
+    double da = x->q[3 + i] - p[FFSIM_P_R1 + i];
+    e += 0.5 * p[FFSIM_P_K1 + i] * da * da;
+  }
+  int pressed = p[FFSIM_P_LAWHELD] > 0.5 ? x->held : x->footH_m < 0.0;
+  if (pressed) {
+    e += 0.5 * p[FFSIM_P_KN] * x->footH_m * x->footH_m;
+    if (x->held && p[FFSIM_P_LAWHELD] > 0.5) {
+      double ds = x->footS_m - x->anchorS_m;
+      e += 0.5 * p[FFSIM_P_HOLDKS] * ds * ds;
+    }
+  }
+  return e;
+}
+
+double ffsimThetaWall(const double *p, const double q[NQ]) {
+  chain_t ch;
+  double pos[2], jac[2 * NQ], ab[2];
+  segs_t sg;
+  chainInit(q, NULL, &ch);
+  segsChain(p, 5, &sg);
+  pointKin(q, NULL, &ch, &sg, pos, NULL, jac, ab);
+  double alpha = p[FFSIM_P_ALPHA];
+  double dx = q[0] - pos[0], dz = q[1] - pos[1];
+  return atan2(-dx * cos(alpha) + dz * sin(alpha), dx * sin(alpha) + dz * cos(alpha));
+}

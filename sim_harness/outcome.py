@@ -1,0 +1,78 @@
+"""A trial's outcome, its reason and its metrics, from the plant's truth (not from the core's belief).
+
+Order of judgement: diverged (non-finite, runaway or energy gained from nowhere; never a perch) >
+the foot never reached the wall (timed_out) > over_rotated (a body corner touched the wall on the
+flipped-up side, above the foot) > the foot is off the wall at the end: bounced (the magnet let go
+before the flip's apex, the first minimum of theta) or detached (later; `detach_t_s`) > perched
+(held, and |d theta/dt| and |d pitch/dt| under SETTLED_RATE_DPS for the last SETTLED_HOLD_S) >
+timed_out (held but still moving at the end).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+SETTLED_RATE_DPS = 20.0  # the core's default perchRate
+SETTLED_HOLD_S = 0.3  # the core's default perchHold
+DIVERGED_REASONS = {1: "the state became non-finite", 2: "the state ran away (speed > 1e4)",
+                    3: "mechanical energy rose above the start energy plus the input work"}
+
+
+def classify(t_s: np.ndarray, theta_rad: np.ndarray, pitch_rate_radps: np.ndarray, held: np.ndarray,
+             upper_touch: np.ndarray, diverged: int, diverge_t_s: float, first_catch_t_s: float,
+             first_release_t_s: float) -> tuple[str, str, dict]:
+    """(outcome, reason, timing metrics) from 1 kHz truth signals."""
+    timing: dict = {"detach_t_s": None, "time_to_perch_s": None, "apex_t_s": None}
+    if diverged:
+        return "diverged", f"{DIVERGED_REASONS.get(diverged, 'diverged')} at t = {diverge_t_s:.4f} s", timing
+    if first_catch_t_s < 0.0:
+        return "timed_out", "the foot never reached the wall", timing
+    after = t_s >= first_catch_t_s
+    th = theta_rad[after]
+    ta = t_s[after]
+    apex_i = _first_minimum(th)
+    apex_t = float(ta[apex_i]) if apex_i is not None else math.inf
+    timing["apex_t_s"] = apex_t if math.isfinite(apex_t) else None
+    timing["min_theta_deg"] = float(np.degrees(th.min()))
+    if np.any(upper_touch[after] > 0.5):
+        t_hit = float(t_s[after][np.argmax(upper_touch[after] > 0.5)])
+        return "over_rotated", f"the body hit the wall above the foot at t = {t_hit:.3f} s", timing
+    if held[-1] < 0.5:
+        timing["detach_t_s"] = float(first_release_t_s)
+        last_release = float(t_s[np.nonzero(held > 0.5)[0][-1]]) if np.any(held > 0.5) else first_release_t_s
+        if first_release_t_s < apex_t and last_release <= apex_t:
+            return "bounced", (f"the magnet let go at t = {first_release_t_s:.3f} s, before the flip's apex"), timing
+        th_deg = math.degrees(float(np.interp(first_release_t_s, t_s, theta_rad))) % 360.0
+        again = (f"; caught again, lost again at t = {last_release:.3f} s" if last_release > first_release_t_s + 1e-9
+                 else "")
+        return "detached", (f"the magnet let go at t = {first_release_t_s:.3f} s (theta = {th_deg:.0f} deg){again}, "
+                            "and the foot did not land again"), timing
+    rate_dps = np.degrees(np.abs(np.gradient(theta_rad, t_s)))
+    prate_dps = np.degrees(np.abs(pitch_rate_radps))
+    ok = (rate_dps < SETTLED_RATE_DPS) & (prate_dps < SETTLED_RATE_DPS) & (held > 0.5)
+    bad = np.nonzero(~ok)[0]
+    settled_from = float(t_s[bad[-1] + 1]) if bad.size and bad[-1] + 1 < t_s.size else (None if bad.size else float(t_s[0]))
+    if settled_from is not None and t_s[-1] - settled_from >= SETTLED_HOLD_S - 1e-9:
+        timing["time_to_perch_s"] = settled_from - first_catch_t_s
+        if first_release_t_s >= 0.0:
+            timing["detach_t_s"] = float(first_release_t_s)
+        return "perched", (f"held and settled at theta = {math.degrees(float(theta_rad[-1])):.0f} deg from "
+                           f"t = {settled_from:.3f} s"), timing
+    return "timed_out", (f"still moving at the end (|d theta/dt| = {rate_dps[-1]:.0f} deg/s, theta = "
+                         f"{math.degrees(float(theta_rad[-1])):.0f} deg)"), timing
+
+
+def _first_minimum(x: np.ndarray) -> int | None:
+    """Index of the first local minimum (the flip's apex), ignoring jitter under 0.05 deg."""
+    if x.size < 3:
+        return None
+    lo = x[0]
+    lo_i = 0
+    for i in range(1, x.size):
+        if x[i] < lo:
+            lo, lo_i = x[i], i
+        elif x[i] > lo + math.radians(0.5):
+            return lo_i
+    return None
