@@ -27,8 +27,11 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+# The main job: both strategies at 2 m/s into a vertical wall, the multilink
+# model with the C core in the loop; recordings and plots under $(OUT)/run.
 run: setup
-	$(VENV)/bin/flipflap demo
+	$(VENV)/bin/flipflap sim --strategy both --v0 2.0 --wall 0 -o $(OUT)/run
+	@echo "plots: $(OUT)/run/comparison.png, $(OUT)/run/flip.png, $(OUT)/run/flip-and-flap.png"
 
 test: setup
 	$(PY) -m pytest -q

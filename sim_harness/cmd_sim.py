@@ -20,6 +20,13 @@ from host_tools.errors import UsageError
 from host_tools.names import STRATEGIES
 
 
+def _trial_defaults():
+    # The defaults live in TrialConfig alone; the options only show them.
+    from sim_harness.trial import TrialConfig
+
+    return TrialConfig()
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", default="multilink", help="multilink | simplified (default multilink)")
     parser.add_argument("--strategy", default="both", help="flip | flip-and-flap | both (default both)")
@@ -29,12 +36,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--kp", type=float, default=None, help="flap PD kp [N/rad] (default: the core's)")
     parser.add_argument("--kd", type=float, default=None, help="flap PD kd [N s/rad] (default: the core's)")
     parser.add_argument("--full-scale", type=float, default=None, dest="full_scale", help="PD output for full flap thrust [N]")
-    parser.add_argument("--adhesion", type=float, default=1.0, help="magnet pull-off capacity [N]")
-    parser.add_argument("--airframe", default="paper", help="parameter set: paper | crazyflie42")
-    parser.add_argument("--contact-law", default="held", dest="contact_law", help="held | printed")
-    parser.add_argument("--thrust-map", default="linear", dest="thrust_map", help="linear | foerster")
-    parser.add_argument("--motor-tau", type=float, default=0.05, dest="motor_tau", help="motor lag [s]")
-    parser.add_argument("--duration", type=float, default=3.0, help="simulated time [s]")
+    d = _trial_defaults()
+    parser.add_argument("--adhesion", type=float, default=d.adhesion_N,
+                        help=f"magnet pull-off capacity [N] (default {d.adhesion_N:g})")
+    parser.add_argument("--airframe", default=d.airframe,
+                        help=f"parameter set: paper | crazyflie42 (default {d.airframe})")
+    parser.add_argument("--contact-law", default=d.contact_law, dest="contact_law",
+                        help=f"held | printed (default {d.contact_law})")
+    parser.add_argument("--thrust-map", default=d.thrust_map, dest="thrust_map",
+                        help=f"linear | foerster (default {d.thrust_map})")
+    parser.add_argument("--motor-tau", type=float, default=d.motor_tau_s, dest="motor_tau",
+                        help=f"motor lag [s] (default {d.motor_tau_s:g})")
+    parser.add_argument("--duration", type=float, default=d.duration_s,
+                        help=f"simulated time [s] (default {d.duration_s:g})")
     parser.add_argument("--seed", type=int, default=0, help="RNG seed (IMU noise and bias)")
     parser.add_argument("-o", "--out", default=None, help="output folder (recordings and plots); none: nothing written")
     parser.add_argument("--json", action="store_true", help="print the summaries as JSON")
@@ -141,6 +155,9 @@ def _comparison(out: Path, results) -> None:
         ax1.plot(t - t0, pitch, label=label)
         ax2.plot(t - t0, demand, label=label)
     ax2.axhline(results[0].config.adhesion_N, color="k", ls=":", lw=1, label="pull-off capacity")
+    # A detached vehicle tumbles on for turns; keep the axis on the maneuver.
+    lo, hi = ax1.get_ylim()
+    ax1.set_ylim(max(lo, -120.0), min(hi, 240.0))
     ax1.set_ylabel("pitch, nose up [deg]")
     ax2.set_ylabel("magnet demand [N]")
     ax2.set_xlabel("time from contact [s]")

@@ -56,8 +56,8 @@ class TrialConfig:
     imu_noise_scale: float = 1.0  # x datasheet noise densities (0: the samples repeat and the core aborts, sensor_stuck)
     imu_bias_scale: float = 1.0  # x our residual-bias sigmas (imu.py)
     leg_stiffness_scale: float = 1.0  # x every joint's k (and b: the impedance scales as a whole)
-    duration_s: float = 3.0  # simulated time after the start command
-    airframe: str = "paper"  # sim_harness.airframe.AIRFRAMES
+    duration_s: float = 4.0  # simulated time after the start command (settling needs ~2 s after contact)
+    airframe: str = "crazyflie42"  # sim_harness.airframe.AIRFRAMES; the paper's masses double-count the leg
     contact_law: str = "held"  # "held" | "printed" (airframe.Contact.law)
     thrust_model: str = "motors"  # "motors": thrust at the rotors; "paper_torque": tau = 0.5 L_b F_t
     thrust_map: str = "linear"  # "linear" (THRUST_MAX 0.12 N) | "foerster"

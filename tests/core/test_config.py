@@ -49,7 +49,7 @@ def test_that_every_numeric_param_has_edges_under_test():
 def test_that_the_defaults_are_the_papers_and_valid():
     p = CoreParams()
     assert (p.kp, p.kd, p.approachPitch_deg, p.approachThrust) == (0.1, 1.5, 30.0, 52000.0)
-    assert (p.pdFullScale_N, p.flapThrustMax, p.thetaRef_deg, p.legAngle_deg) == (10.0, 1.0, 180.0, 0.0)
+    assert (p.pdFullScale_N, p.flapThrustMax, p.thetaRef_deg, p.legAngle_deg) == (2.0, 1.0, 180.0, 0.0)
     assert p.strategy == "flip-and-flap"
     Core(p)
 

@@ -86,10 +86,10 @@ def _c_flap(params: CoreParams, theta_rad: float, rate_radps: float) -> tuple[fl
 
 
 def test_that_pd_terms_follow_the_contract_signs():
-    p = CoreParams()
+    p = CoreParams(pdFullScale_N=10.0)  # wide enough that 2 rad/s stays below saturation
     pt, dt = pd_terms(math.pi / 2, 2.0, p)
     assert pt == pytest.approx(-0.1 * math.pi / 2) and dt == pytest.approx(3.0)
-    assert pd_thrust_fraction(math.pi / 2, 2.0, p) == pytest.approx((3.0 - 0.1 * math.pi / 2) / 10.0)
+    assert pd_thrust_fraction(math.pi / 2, 2.0, p) == pytest.approx((3.0 - 0.1 * math.pi / 2) / p.pdFullScale_N)
     assert pd_thrust_fraction(math.pi, -5.0, p) == 0.0  # flipping up: no thrust
     assert pd_thrust_fraction(math.pi / 2, 100.0, p) == 1.0  # saturates at flapThrustMax
 

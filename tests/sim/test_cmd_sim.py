@@ -12,8 +12,7 @@ from host_tools.cli import main  # noqa: E402
 
 
 def test_that_both_strategies_are_simulated_recorded_and_plotted(tmp_path, capsys):
-    rc = main(["sim", "--strategy", "both", "--v0", "2.0", "--airframe", "crazyflie42", "--full-scale", "1.0", "--kd", "3",
-               "-o", str(tmp_path)])
+    rc = main(["sim", "--strategy", "both", "--v0", "2.0", "-o", str(tmp_path)])
     assert rc == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("flip: ") and out[1].startswith("flip-and-flap: perched")

@@ -106,7 +106,7 @@ def test_that_the_closed_loop_trial_keeps_its_outcome_and_numbers_at_a_four_time
     from sim_harness.core import CoreParams
     from sim_harness.trial import TrialConfig
 
-    cfg = TrialConfig(v0_mps=2.0, airframe="crazyflie42", core=CoreParams(pdFullScale_N=1.0, kd=3.0))
+    cfg = TrialConfig(v0_mps=2.0, duration_s=3.0, core=CoreParams(pdFullScale_N=1.0, kd=3.0, perchBand_deg=10.0))
     base = loop._result(cfg, loop.run_multilink_raw(cfg), False, "multilink")
     fine = loop._result(cfg, loop.run_multilink_raw(cfg, dt_fine_s=loop.DT_FINE_S / 4, dt_coarse_s=loop.DT_COARSE_S / 4),
                         False, "multilink")

@@ -15,7 +15,9 @@ from sim_harness.core import CoreParams  # noqa: E402
 from sim_harness.trial import OUTCOMES, TrialConfig, run_trial  # noqa: E402
 
 #: The Fig. 7 demonstration: the paper's 42 g vehicle, the PD's full scale at 1 N, kd = 3 (Fig. 7: a higher kd lands more stably).
-FIG7 = dict(v0_mps=2.0, airframe="crazyflie42", core=CoreParams(pdFullScale_N=1.0, kd=3.0))
+# Fig. 7's sequence without a release of the foot: a harder-braking flap (kd/pdFullScale = 3/N
+# against the default 0.75/N) over the paper's 3 s.
+FIG7 = dict(v0_mps=2.0, duration_s=3.0, core=CoreParams(pdFullScale_N=1.0, kd=3.0, perchBand_deg=10.0))
 
 
 @pytest.fixture(scope="module")
@@ -125,7 +127,7 @@ def test_that_a_diverging_integration_is_reported_as_diverged_never_as_a_perch(m
         return replace(af, joints=af.joints[:3] + (Joint(50.0, 1e-7),))
 
     monkeypatch.setattr(loop, "trial_airframe", undamped)
-    res = run_trial(TrialConfig(duration_s=1.2, **FIG7), record=False)
+    res = run_trial(TrialConfig(**{**FIG7, "duration_s": 1.2}), record=False)
     assert res.outcome == "diverged", res.reason
     assert res.metrics["diverge_t_s"] > 0
 

@@ -72,12 +72,19 @@ void ffAdapterParamsDefault(ffParams_t *params)
   params->armDelay_s = 0.5f;
   params->kp = 0.1f;
   params->kd = 1.5f;
-  params->pdFullScale_N = 10.0f;
+  /* The paper leaves the normalization open; 2 N is where the multilink
+   * model at the paper's gains perches from 1 to 2.5 m/s on a vertical wall
+   * (1 N keeps the rear pair saturated and tears the foot off; 4 N and up
+   * brakes too little). */
+  params->pdFullScale_N = 2.0f;
   params->flapThrustMax = 1.0f;
   params->thetaRef_deg = 180.0f;
   params->legAngle_deg = 0.0f;
   params->perchRate_dps = 20.0f;
-  params->perchBand_deg = 10.0f;
+  /* Wide: the tracked theta is the body's, and a hanging body sits several
+   * degrees off the leg line (the thigh bends), e.g. 170..177 deg in the
+   * multilink model; the rate bound and the held check do the real work. */
+  params->perchBand_deg = 25.0f;
   params->perchHold_s = 0.3f;
   params->flipTimeout_s = 3.0f;
   params->flapTimeout_s = 4.0f;
