@@ -72,6 +72,12 @@ def parse_csv(path: Path, warn: list[str] | None = None) -> tuple[list[str], np.
         lines.pop()
     if not lines:
         return names, np.zeros(0), np.zeros((0, len(names)))
+    # Counted here because loadtxt's own message counts from the first data row, not the header.
+    commas = len(cols) - 1
+    bad = next((i for i, ln in enumerate(lines) if ln.strip() and ln.count(",") != commas), None)
+    if bad is not None:
+        raise LogFormatError(str(path), None, f"line {bad + 2} has {lines[bad].count(',') + 1} fields, "
+                                              f"the header has {len(cols)}")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -17,7 +17,7 @@ import importlib
 import importlib.util
 import os
 import sys
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from host_tools.errors import UsageError
 
@@ -38,6 +38,13 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
 )
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse prints its usage block before an error; the project's rule is one line, exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
 def _available() -> list[tuple[str, str, str]]:
     return [c for c in COMMANDS if importlib.util.find_spec(c[1]) is not None]
 
@@ -49,7 +56,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     command from taking the others down; `only=None` wires every command
     (tests use it to check they all load).
     """
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="flipflap", description="Flip-and-flap perching toolkit for the Crazyflie 2.0."
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -35,10 +35,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-check", action="store_true", help="skip the image sanity check")
 
 
-def check_image(path: Path) -> None:
-    """One UsageError naming the file and what is wrong with it as a cf2 image."""
+def _require_file(path: Path) -> None:
+    if path.is_dir():
+        raise UsageError(f"{path}: a folder, not an image file (cf2.bin)")
     if not path.is_file():
         raise UsageError(f"{path}: no such file")
+
+
+def check_image(path: Path) -> None:
+    """One UsageError naming the file and what is wrong with it as a cf2 image."""
+    _require_file(path)
     size = path.stat().st_size
     with open(path, "rb") as f:
         head = f.read(8)
@@ -83,8 +89,7 @@ def run_cfloader(cmd: Sequence[str]) -> int:
 def run(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if args.no_check:
-        if not path.is_file():
-            raise UsageError(f"{path}: no such file")
+        _require_file(path)
     else:
         check_image(path)
     if args.uri is not None and not args.uri.startswith(("radio://", "usb://")):

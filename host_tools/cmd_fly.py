@@ -2,8 +2,9 @@
 
 Every app param of names.APP_PARAMS (except `go`) is an option named after
 it (`flipflap.impactAcc` -> `--impact-acc`); options left out keep the
-vehicle's value. The ranges below only catch typos: the firmware app is the
-authority, and a value it does not take shows in the read-back (exit 2).
+vehicle's value. The ranges below catch typos before connecting; the firmware
+app is the authority (it also refuses combinations, e.g. armDelay not below
+duration), and a value it does not take shows in the read-back (exit 2).
 
 Exit status: 0 perched, 1 not perched (abort, timeout) or link lost,
 2 bad input or the app refusing the params, 130 Ctrl-C.
@@ -21,26 +22,29 @@ from host_tools import names
 from host_tools.errors import UsageError
 from host_tools.radio import DEFAULT_URI
 
-# Sanity bounds [lo, hi] in the param's unit (names.APP_PARAMS); a typo, not tuning, falls outside.
+# Bounds [lo, hi] in the param's unit (names.APP_PARAMS): the core's limits (FF_CFG_* in
+# firmware_app/src/core/ff_core_types.h, seconds = ticks / 100) widened to round numbers, so no
+# value the vehicle takes is refused here; tests/radio/test_cmd_fly.py keeps them a superset.
+# host_tools cannot import the compiled core (sim_harness), hence the copy.
 SANITY_RANGES: dict[str, tuple[float, float]] = {
-    "flipflap.pitch": (0.0, 89.0),
+    "flipflap.pitch": (0.0, 60.0),
     "flipflap.thrust": (0.0, 65535.0),
-    "flipflap.duration": (0.01, 10.0),
-    "flipflap.impactAcc": (0.1, 16.0),
-    "flipflap.armDelay": (0.0, 5.0),
+    "flipflap.duration": (0.01, 60.0),
+    "flipflap.impactAcc": (0.5, 16.0),
+    "flipflap.armDelay": (0.0, 60.0),
     "flipflap.kp": (0.0, 100.0),
     "flipflap.kd": (0.0, 100.0),
-    "flipflap.pdFullScale": (1e-3, 100.0),
+    "flipflap.pdFullScale": (0.0099, 100.0),
     "flipflap.flapMax": (0.0, 1.0),
-    "flipflap.thetaRef": (-180.0, 180.0),
-    "flipflap.legAngle": (-180.0, 180.0),
-    "flipflap.perchRate": (0.0, 2000.0),
-    "flipflap.perchBand": (0.0, 180.0),
-    "flipflap.perchHold": (0.0, 10.0),
-    "flipflap.flipTimeout": (0.01, 10.0),
-    "flipflap.flapTimeout": (0.01, 10.0),
-    "flipflap.stuckTime": (0.01, 10.0),
-    "flipflap.clipTime": (0.01, 10.0),
+    "flipflap.thetaRef": (90.0, 270.0),
+    "flipflap.legAngle": (-90.0, 90.0),
+    "flipflap.perchRate": (0.0, 1000.0),
+    "flipflap.perchBand": (0.0, 90.0),
+    "flipflap.perchHold": (0.0, 60.0),
+    "flipflap.flipTimeout": (0.01, 60.0),
+    "flipflap.flapTimeout": (0.01, 60.0),
+    "flipflap.stuckTime": (0.01, 60.0),
+    "flipflap.clipTime": (0.01, 60.0),
 }
 REQUIRED = ("flipflap.pitch", "flipflap.thrust", "flipflap.duration", "flipflap.kd")
 _INT_CTYPES = ("UINT8", "UINT16", "UINT32")

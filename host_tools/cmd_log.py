@@ -19,8 +19,18 @@ from typing import Any, Sequence
 from host_tools.errors import UsageError
 from host_tools.flightlog import FlightLog, jsonable
 from host_tools.logio import read_log, write_csv, write_npz
+from host_tools.names import PHASES
+from host_tools.segment import PHASE_EVENT_NAMES
 
 MAX_EVENTS_SHOWN = 20
+
+
+def _field_text(event: str, key: str, value: Any) -> str:
+    """A phase marker's number with its name (phase=4 (flap)): the number alone means nothing to a reader."""
+    if event in PHASE_EVENT_NAMES and key == "phase" and isinstance(value, (int, float)) \
+            and float(value).is_integer() and 0 <= int(value) < len(PHASES):
+        return f"{int(value)} ({PHASES[int(value)]})"
+    return str(value)
 
 
 def load_logs(paths: Sequence[str], ignore_crc: bool, prog: str) -> list[FlightLog]:
@@ -96,7 +106,7 @@ def _info(args: argparse.Namespace) -> int:
         print(f"    {b['name']:<{width}}  {b['samples']:>8} samples  {b['rate_hz']:>9.1f} Hz  {vars_}")
     print(f"  events: {len(log.events)}")
     for e in log.events[:MAX_EVENTS_SHOWN]:
-        fields = " ".join(f"{k}={v}" for k, v in e.fields.items())
+        fields = " ".join(f"{k}={_field_text(e.name, k, v)}" for k, v in e.fields.items())
         print(f"    {e.t_s:10.4f} s  {e.name}  {fields}")
     if len(log.events) > MAX_EVENTS_SHOWN:
         print(f"    ... {len(log.events) - MAX_EVENTS_SHOWN} more (--json lists all)")

@@ -9,6 +9,7 @@ each), with 95 % Wilson intervals.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from host_tools.cmd_log import load_logs
@@ -41,8 +42,9 @@ def run(args: argparse.Namespace) -> int:
         speeds, ok = [], []
         for path, log in zip(args.files, logs):
             m = trial_metrics(log)
-            if m.impact_speed_mps is None:
-                raise UsageError(f"{path}: no impact speed ({m.impact_speed_method})")
+            if m.impact_speed_mps is None or not math.isfinite(m.impact_speed_mps):
+                got = "no" if m.impact_speed_mps is None else f"a non-finite ({m.impact_speed_mps})"
+                raise UsageError(f"{path}: {got} impact speed ({m.impact_speed_method})")
             speeds.append(m.impact_speed_mps)
             ok.append(m.perched)
         fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)

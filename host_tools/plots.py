@@ -188,7 +188,8 @@ def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None
     ax.set_title("Motors")
     ax.grid(True, alpha=0.3)
     if h["lines"]:
-        ax.legend(loc="upper right", fontsize=7, ncol=5)
+        # Outside the axes: full-scale commands (a saturated flap) run along the top edge.
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     return h
 
 

@@ -11,6 +11,8 @@ Three sources, best first:
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -160,16 +162,23 @@ def _phase_name(value: Any, where: str) -> str:
         if value not in names.PHASES:
             raise UsageError(f"{where}: unknown phase {value!r} (known: {', '.join(names.PHASES)})")
         return value
-    k = int(round(float(value)))
-    if not 0 <= k < len(names.PHASES):
-        raise UsageError(f"{where}: phase {k} out of range 0..{len(names.PHASES) - 1}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise UsageError(f"{where}: phase {value!r} is neither a name nor a number") from None
+    if not (math.isfinite(x) and 0 <= round(x) < len(names.PHASES)):
+        raise UsageError(f"{where}: phase {value!r} out of range 0..{len(names.PHASES) - 1}")
+    k = int(round(x))
     return names.PHASES[k]
 
 
 def _abort_name(value: Any) -> str:
     if isinstance(value, str):
         return value
-    k = int(round(float(value)))
+    x = float(value)
+    if not math.isfinite(x):
+        return f"reason {x}"  # a damaged log: name it rather than fail on round(nan)
+    k = int(round(x))
     return names.ABORT_REASONS[k] if 0 <= k < len(names.ABORT_REASONS) else f"reason {k}"
 
 
@@ -196,11 +205,12 @@ def _from_phase_signal(log: FlightLog) -> Segmentation:
     t, ph = log.signal(Sig.PHASE)
     if t.size == 0:
         raise UsageError(f"{Sig.PHASE} has no samples")
-    idx = np.rint(ph).astype(np.int64)
-    bad = (idx < 0) | (idx >= len(names.PHASES))
+    # Judged on the floats: casting NaN or inf to int is undefined and numpy warns on stderr.
+    bad = ~(np.isfinite(ph) & (ph > -0.5) & (ph < len(names.PHASES) - 0.5))
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise UsageError(f"{Sig.PHASE} = {ph[k]} at t = {t[k]:.3f} s: out of range 0..{len(names.PHASES) - 1}")
+    idx = np.rint(ph).astype(np.int64)
     change = np.flatnonzero(np.diff(idx)) + 1
     starts = np.concatenate(([0], change))
     ends = np.concatenate((change, [idx.size - 1]))

@@ -1,6 +1,8 @@
-"""Shared fixtures of the core's tests: the compiled core (skips when no C compiler)."""
+"""Shared fixtures of the core's tests: the compiled core (skips only when there is no C compiler)."""
 
 from __future__ import annotations
+
+import shutil
 
 import pytest
 
@@ -10,6 +12,9 @@ def ff():
     """(ffi, lib) of the release build of the core."""
     try:
         from sim_harness._ffcore import ffi, lib
-    except ImportError as exc:  # pragma: no cover - no compiler
-        pytest.skip(f"the core's cffi extension cannot be built: {exc}")
+    except ImportError as exc:
+        if shutil.which("cc") is None and shutil.which("gcc") is None:
+            pytest.skip(f"no C compiler to build the core's cffi extension: {exc}")
+        # A compiler is there, so the core failed to build: that must fail every test, not skip it.
+        raise
     return ffi, lib

@@ -92,6 +92,15 @@ def test_that_a_vehicle_falling_off_the_wall_is_never_perched(strategy):
     assert "perched" not in phases and d.outputs[-1].abort_reason.endswith("timeout")
 
 
+@pytest.mark.parametrize(("acc_z_g", "held"), [(0.49, False), (0.51, True), (1.49, True), (1.51, False)])
+def test_that_held_means_acc_within_half_a_g_of_1_g(acc_z_g, held):
+    """The held test compares squares ((0.5 g)^2 < |acc|^2 < (1.5 g)^2); its edges are the float reference's."""
+    d = Drive(strategy="flip", flipTimeout_s=1.0, **SETTLE_AT_IMPACT)
+    d.impact()
+    phases = [d.step((0.0, 0.0, acc_z_g), gyro=STILL).phase for _ in range(d.ticks(d.params.perchHold_s))]
+    assert (phases[-1] == "perched") is held and phases[:-1] == ["flip"] * (len(phases) - 1)
+
+
 def test_that_a_settle_interrupted_restarts_the_hold_count():
     d = Drive(strategy="flip", **SETTLE_AT_IMPACT)
     d.impact()

@@ -27,10 +27,9 @@ def _run_driver(*args: str) -> subprocess.CompletedProcess:
     libasan = _libasan()
     from sim_harness._build import build
 
-    try:
-        build("asan")  # here, without the preload: the compiler must not run under ASan
-    except Exception as exc:  # pragma: no cover
-        pytest.skip(f"the sanitizer build cannot be compiled: {exc}")
+    # Here, without the preload: the compiler must not run under ASan. gcc and libasan are there
+    # (checked above), so a build error is a finding and fails the test.
+    build("asan")
     env = dict(os.environ, LD_PRELOAD=libasan, ASAN_OPTIONS="detect_leaks=0",
                UBSAN_OPTIONS="print_stacktrace=1", PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, str(Path(__file__).with_name("asan_driver.py")), *args],

@@ -43,8 +43,7 @@ def app_sources() -> list[Path]:
 
 def core_sources() -> list[Path]:
     missing = [name for name in CORE_SOURCES if not (CORE_DIR / name).is_file()]
-    if missing:
-        pytest.skip(f"portable core not there yet: {CORE_DIR / missing[0]} missing")
+    assert not missing, f"portable core incomplete: {CORE_DIR / missing[0]} missing"
     return sorted(CORE_DIR.glob("*.c"))
 
 
@@ -136,9 +135,10 @@ def test_that_the_tumble_check_toggled_is_names_py_one() -> None:
     assert f'paramGetVarId("{group}", "{name}")' in (SRC_DIR / "flipflap_app.c").read_text()
 
 
-def test_that_the_phase_event_is_flipflapPhase_with_phase_and_tick() -> None:
+def test_that_the_phase_event_is_names_py_one_with_phase_and_tick() -> None:
     text = (SRC_DIR / "flipflap_controller.c").read_text()
-    assert "EVENTTRIGGER(flipflapPhase, uint8, phase, uint32, tick)" in text
+    # The host tools find the event by names.USD_PHASE_EVENT; the C spelling must be that one.
+    assert f"EVENTTRIGGER({names.USD_PHASE_EVENT}, uint8, phase, uint32, tick)" in text
 
 
 def brief_lines() -> list[tuple[str, str, str]]:
@@ -214,7 +214,7 @@ def test_that_the_usd_config_logs_known_variables_at_1_khz_and_the_phase_event()
             header.append(line)
         else:
             blocks[current or ""].append(line)
-    assert set(blocks) == {"fixedFrequency", "flipflapPhase"}
+    assert set(blocks) == {"fixedFrequency", names.USD_PHASE_EVENT}
     known = {v.name for v in (*names.APP_LOGS, *names.FIRMWARE_LOGS)}
     for event, variables in blocks.items():
         assert len(variables) <= 20, event  # the deck's variables per event

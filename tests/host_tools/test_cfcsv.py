@@ -80,3 +80,10 @@ def test_that_cfclient_file_names_give_the_block_name(tmp_path):
 def test_that_a_header_only_file_is_an_empty_block(tmp_path):
     log = read_log(_write(tmp_path / "imu.csv", "Timestamp,acc.x\n"))
     assert log.block_of("acc.x").n == 0
+
+
+@pytest.mark.parametrize(("body", "line", "fields"), [("10,1.0\n20,1,2\n", 2, 2), ("10,1,2\n20,1,2,3\n", 3, 4)])
+def test_that_a_row_with_a_missing_or_extra_column_names_its_line_and_field_count(tmp_path, body, line, fields):
+    p = _write(tmp_path / "imu.csv", "Timestamp,acc.x,acc.y\n" + body)
+    with pytest.raises(LogFormatError, match=rf"line {line} has {fields} fields, the header has 3$"):
+        read_log(p)

@@ -124,3 +124,28 @@ def test_that_the_installed_command_runs_log_info_as_a_process(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.strip() == f"flipflap log: error: {p}: offset 1: unknown format version 7 (this reader knows 1 and 2)"
+
+
+def test_that_log_info_names_the_phase_of_each_phase_marker(tmp_path, capsys):
+    from host_tools.flightlog import Event
+    from host_tools.names import USD_PHASE_EVENT
+
+    log = synthetic_trial()
+    blocks = {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}
+    events = (Event(0.5, USD_PHASE_EVENT, {"phase": 4, "tick": 50}), Event(0.6, "other", {"phase": 4}))
+    rec = write_recording(tmp_path / "rec", blocks, log.meta, events, source="sim")
+    assert main(["log", "info", str(rec)]) == 0
+    out = capsys.readouterr().out
+    assert f"{USD_PHASE_EVENT}  phase=4 (flap) tick=50" in out
+    assert "other  phase=4\n" in out  # only phase markers get a name
+
+
+def test_that_a_success_plot_of_a_log_with_nan_imu_names_the_file_in_one_line(tmp_path, capsys):
+    cols = ["acc.x", "acc.y", "acc.z", "gyro.y", "stateEstimate.pitch", "flipflap.phase"]
+    rows = [f"{10 * i},nan,0,1,nan,nan,{1 if i < 50 else 3}" for i in range(100)]
+    p = tmp_path / "nan.csv"
+    p.write_text("Timestamp," + ",".join(cols) + "\n" + "\n".join(rows) + "\n")
+    assert main(["plot", "--kind", "success", str(p), "-o", str(tmp_path / "s.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{p}: a non-finite (nan) impact speed" in err[0]
+    assert not (tmp_path / "s.png").exists()

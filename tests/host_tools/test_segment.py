@@ -156,3 +156,22 @@ def test_that_a_flip_that_never_reverses_lasts_until_the_vehicle_is_still():
     seg = segment(log)
     assert _phases(seg) == ["approach", "impact", "flip", "perched"]
     assert seg.segments[2].t_end_s == pytest.approx(0.8, abs=0.02)  # 90 deg reached at 0.8 s
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0])
+def test_that_a_non_finite_or_negative_logged_phase_is_one_usage_error_without_numpy_warnings(bad, recwarn):
+    log = FlightLog.from_blocks({"app": {"t_s": [0.0, 0.01, 0.02], Sig.PHASE: [1, bad, 3]}})
+    with pytest.raises(UsageError, match=r"flipflap.phase = .* at t = 0.010 s: out of range 0..6"):
+        segment(log)
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.mark.parametrize("bad", [float("nan"), [1], None])
+def test_that_a_phase_event_holding_no_phase_number_is_a_usage_error(bad):
+    with pytest.raises(UsageError, match="event at t = 0.100 s: phase"):
+        segment(FlightLog((), {}, (Event(0.1, "phase", {"phase": bad}),), "fly"))
+
+
+def test_that_a_nan_abort_reason_is_named_not_a_crash():
+    log = FlightLog.from_blocks({"app": {"t_s": [0.0, 0.01], Sig.PHASE: [1, 6], Sig.ABORT: [0, float("nan")]}})
+    assert segment(log).abort_reason == "reason nan"

@@ -52,12 +52,13 @@ PARAM_TYPE_FMT = {0x08: "<B", 0x09: "<H", 0x0A: "<I", 0x00: "<b", 0x01: "<h", 0x
                   0x06: "<f"}
 MAX_LOG_DATA_BYTES = 26
 
-# Values the fake's app params start at (the paper's defaults).
+# Values the fake's app params start at: the paper's gains and approach, every value inside the
+# core's ranges; durations shorter than the app's defaults so that trials against the fake are quick.
 APP_PARAM_DEFAULTS: dict[str, float] = {
     "flipflap.strategy": 1, "flipflap.pitch": 30.0, "flipflap.thrust": 52000,
     "flipflap.duration": 1.0, "flipflap.impactAcc": 3.0, "flipflap.armDelay": 0.1,
-    "flipflap.kp": 0.1, "flipflap.kd": 1.5, "flipflap.pdFullScale": 0.3,
-    "flipflap.flapMax": 0.8, "flipflap.thetaRef": 0.0, "flipflap.legAngle": 30.0,
+    "flipflap.kp": 0.1, "flipflap.kd": 1.5, "flipflap.pdFullScale": 2.0,
+    "flipflap.flapMax": 0.8, "flipflap.thetaRef": 180.0, "flipflap.legAngle": 0.0,
     "flipflap.perchRate": 20.0, "flipflap.perchBand": 10.0, "flipflap.perchHold": 0.2,
     "flipflap.flipTimeout": 0.5, "flipflap.flapTimeout": 1.5, "flipflap.stuckTime": 0.1,
     "flipflap.clipTime": 0.1, "flipflap.go": 0,
@@ -475,7 +476,7 @@ class FakeCrazyflie:
             motors = [0, int(flap * 65535), int(flap * 65535), 0]
         elif phase == "perched":
             pitch = 120.0
-        theta = 90.0 + pitch - float(p.get("flipflap.legAngle", 30.0))
+        theta = 90.0 + pitch - float(p.get("flipflap.legAngle", 0.0))
         values = {
             "flipflap.phase": names.PHASE_ID[phase],
             "flipflap.abort": names.ABORT_REASONS.index(self.abort_reason),

@@ -87,6 +87,13 @@ def test_that_a_missing_file_is_one_line(tmp_path, spy, capsys) -> None:
     assert "nope.bin: no such file" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("extra", [[], ["--no-check"]])
+def test_that_a_folder_given_as_the_image_is_one_line_saying_so(tmp_path, spy, capsys, extra) -> None:
+    assert main(["flash", *extra, str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a folder, not an image file" in err[0]
+
+
 def test_that_no_check_skips_the_image_check_but_not_the_file_check(tmp_path, spy) -> None:
     small = image(tmp_path, size=64)
     assert main(["flash", "--no-check", str(small)]) == 0

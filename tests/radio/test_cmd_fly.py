@@ -104,3 +104,28 @@ def test_that_ctrl_c_exits_130_after_the_outcome_line(make_fake, tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0].startswith("flipflap fly: interrupted: phase") and err[-1] == "flipflap fly: interrupted"
     assert fake.params["flipflap.go"] == 0 and fake.params[names.TUMBLE_CHECK_PARAM] == 1
+
+
+def test_that_the_option_ranges_take_every_value_the_core_takes() -> None:
+    """The pre-connect check must never refuse a param the vehicle would accept."""
+    from host_tools.cmd_fly import SANITY_RANGES
+    from sim_harness.core import param_ranges
+
+    core = param_ranges()
+    for p in names.APP_PARAMS:
+        if p.field in ("", "strategy"):
+            continue
+        lo, hi, _unit = core[p.field]
+        host_lo, host_hi = SANITY_RANGES[p.name]
+        assert host_lo <= lo + 1e-4 and hi <= host_hi, (p.name, (lo, hi), (host_lo, host_hi))
+
+
+def test_that_a_theta_ref_past_180_deg_is_taken_and_0_deg_is_refused(tmp_path, capsys) -> None:
+    from host_tools.cli import build_parser
+    from host_tools.cmd_fly import requested_params
+
+    parser = build_parser(only="fly")
+    args = parser.parse_args(fly_args("udp://127.0.0.1:9", tmp_path / "rec", "--theta-ref", "200"))
+    assert requested_params(args)["flipflap.thetaRef"] == 200.0  # inside the core's 90..270 deg
+    assert main(fly_args("udp://127.0.0.1:9", tmp_path / "rec", "--theta-ref", "0")) == 2
+    assert "--theta-ref 0: outside 90..270 deg" in one_line(capsys.readouterr().err)

@@ -33,3 +33,15 @@ def test_that_the_fake_echoes_the_app_channel(make_fake) -> None:
 def test_that_the_fake_has_no_memories(make_fake) -> None:
     fake = make_fake()
     assert exchange(fake.uri, bytes([0x4C, 0x01])) == bytes([0x4C, 0x01, 0x00])  # port 4, CMD_INFO_NBR
+
+
+def test_that_the_fakes_starting_params_are_values_the_core_accepts() -> None:
+    """A fake app holding values the real one would refuse would test the host against the impossible."""
+    from fake_crazyflie import APP_PARAM_DEFAULTS
+    from host_tools import names
+    from sim_harness.core import CoreParams, config_from_params
+
+    fields = {p.name: p.field for p in names.APP_PARAMS if p.field}
+    kw = {fields[k]: v for k, v in APP_PARAM_DEFAULTS.items() if k in fields}
+    kw["strategy"] = names.STRATEGIES[int(kw["strategy"])]
+    config_from_params(CoreParams(**kw))  # raises UsageError naming a refused field

@@ -28,7 +28,20 @@
 #define FF_DT_Q32 42949673
 /* Detector norm: Q16.16 g -> Q10 g before squaring (3 * (32 g in Q10)^2 < 2^32). */
 #define FF_DETECT_DROP_BITS 6u
+/* The held test of the settled check, (1 g - tol)^2 < |acc|^2 < (1 g + tol)^2
+ * in Q12.20 g^2 (tol = FF_PERCH_ACC_TOL_Q16): compared on squares because a
+ * second square root per tick made the settled ticks the costliest (1070
+ * instructions on the target against 920 this way; tests/bench/bench_target.py). */
+#define FF_ONE_Q10 (FF_Q16_ONE >> FF_DETECT_DROP_BITS)                    /* Q10 g */
+#define FF_PERCH_ACC_TOL_Q10 (FF_PERCH_ACC_TOL_Q16 >> FF_DETECT_DROP_BITS) /* Q10 g */
+#define FF_HELD_LO_Q10 ((uint32_t)(FF_ONE_Q10 - FF_PERCH_ACC_TOL_Q10))      /* Q10 g */
+#define FF_HELD_HI_Q10 ((uint32_t)(FF_ONE_Q10 + FF_PERCH_ACC_TOL_Q10))      /* Q10 g */
+#define FF_HELD_SQ_MIN_Q20 (FF_HELD_LO_Q10 * FF_HELD_LO_Q10)                /* Q12.20 g^2 */
+#define FF_HELD_SQ_MAX_Q20 (FF_HELD_HI_Q10 * FF_HELD_HI_Q10)                /* Q12.20 g^2 */
 
+/* Q16.16 deg -> Q16.16 rad. Scaling and overflow: Q16.16 x Q0.32 product,
+ * 32 bits dropped with rounding to nearest (ties away from zero); |result| is
+ * 0.0175 |degQ16|, so it never saturates. */
 static int32_t ffDegToRadQ16(int32_t degQ16)
 {
   return ffQMulShiftRoundSat(degQ16, FF_DEG2RAD_Q32, 32u);
@@ -132,8 +145,8 @@ int ffCoreInit(ffCore_t *core, const ffConfig_t *config)
    * Q16.16; the full-scale range keeps it within 655 .. 6.6e6. Formed from
    * (2^32 - 1) / fs in 32 bits (a hardware divide, no 64-bit helper call):
    * one more when fs divides 2^32. */
-  uint32_t fs = (uint32_t)c->pdFullScaleQ16;
-  uint32_t inv = UINT32_MAX / fs;
+  uint32_t fs = (uint32_t)c->pdFullScaleQ16;  /* Q16.16 N, > 0 (checked) */
+  uint32_t inv = UINT32_MAX / fs;             /* Q16.16 1/N */
   if (UINT32_MAX - inv * fs == fs - 1u) {
     inv++;
   }
@@ -178,6 +191,7 @@ void ffCoreReset(ffCore_t *core)
   s->flapArmed = false;
 }
 
+/* n + 1 for tick counters; stays at UINT32_MAX instead of wrapping to 0. */
 static uint32_t ffIncSat(uint32_t n)
 {
   return (n == UINT32_MAX) ? n : n + 1u;
@@ -196,16 +210,29 @@ static void ffAbort(ffState_t *s, ffAbort_t reason)
   s->abortReason = (uint8_t)reason;
 }
 
-/* Euclidean norm of a vector of Q16.16 g (each |v[i]| <= 32 g), through Q10
- * so the squares fit 32 bits. */
-static int32_t ffNormQ16(const int32_t v[3])
+/* Squared Euclidean norm of a vector of Q16.16 g (each |v[i]| <= 32 g), in
+ * Q12.20 g^2: each component rounded to Q10 first, so the three squares
+ * (each <= 2^30) and their sum (< 2^32) fit 32 bits. */
+static uint32_t ffNormSqQ20(const int32_t v[3])
 {
-  uint32_t sum = 0u;
+  uint32_t sum = 0u;  /* Q12.20 g^2 */
   for (int i = 0; i < 3; i++) {
-    int32_t d10 = ffQ16ShiftRightRound(v[i], FF_DETECT_DROP_BITS); /* |d10| <= 2^15 */
+    int32_t d10 = ffQ16ShiftRightRound(v[i], FF_DETECT_DROP_BITS); /* Q10 g, |d10| <= 2^15 */
     sum += (uint32_t)(d10 * d10);
   }
-  return (int32_t)(ffUSqrt32(sum) << FF_DETECT_DROP_BITS);
+  return sum;
+}
+
+/* Euclidean norm in Q16.16 g: the floor of the root of ffNormSqQ20, back in Q16. */
+static int32_t ffNormQ16(const int32_t v[3])
+{
+  return (int32_t)(ffUSqrt32(ffNormSqQ20(v)) << FF_DETECT_DROP_BITS);
+}
+
+/* Held on the foot: | |acc| - 1 g | < FF_PERCH_ACC_TOL_Q16, judged on squares. */
+static bool ffHeld(uint32_t accSqQ20)
+{
+  return accSqQ20 > FF_HELD_SQ_MIN_Q20 && accSqQ20 < FF_HELD_SQ_MAX_Q20;
 }
 
 static void ffOutputOff(ffOutput_t *out)
@@ -242,8 +269,8 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
 
   /* Never trust the sample: clamp the IMU to its clip limits, reject attitude
    * outside +-180 deg. */
-  int32_t acc[3];
-  int32_t gyro[3];
+  int32_t acc[3];   /* Q16.16 g, clamped to +-16 g */
+  int32_t gyro[3];  /* Q16.16 deg/s, clamped to +-2000 deg/s */
   bool clipped = false;
   for (int i = 0; i < 3; i++) {
     acc[i] = ffQ16Clamp(in->accQ16[i], -FF_ACC_CLIP_Q16, FF_ACC_CLIP_Q16);
@@ -278,16 +305,16 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
   }
 
   /* |acc|, |mean| <= 16 g, so each deviation fits and stays within 32 g. */
-  int32_t devQ16[3];
+  int32_t devQ16[3];  /* Q16.16 g, acc - running mean */
   for (int i = 0; i < 3; i++) {
     devQ16[i] = acc[i] - s->accMeanQ16[i];
   }
-  int32_t detectQ16 = ffNormQ16(devQ16);
+  int32_t detectQ16 = ffNormQ16(devQ16);  /* Q16.16 g */
   /* theta = 90 deg + pitch - legAngle and d(pitch)/dt = -gyro.y (gyro.y > 0
    * is nose-down), so d(theta)/dt = -gyro.y, in rad/s. */
-  int32_t rateQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DEG2RAD_Q32, 32u);
-  int32_t pitchStepQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DT_Q32, 32u);
-  int32_t estPitchQ16 = valid ? in->pitchQ16 : s->lastEstPitchQ16;
+  int32_t rateQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DEG2RAD_Q32, 32u);  /* Q16.16 rad/s */
+  int32_t pitchStepQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DT_Q32, 32u);  /* Q16.16 deg per tick */
+  int32_t estPitchQ16 = valid ? in->pitchQ16 : s->lastEstPitchQ16;      /* Q16.16 deg */
 
   uint8_t cmd = in->cmd;
   ffPhase_t phase = (ffPhase_t)s->phase;
@@ -350,8 +377,8 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
     }
   }
 
-  int32_t pitchOutQ16 = (s->impact) ? s->pitchQ16 : estPitchQ16;
-  int32_t thetaQ16 = ffDegToRadQ16(ffQ16AddSat(pitchOutQ16, k->thetaOffsetQ16));
+  int32_t pitchOutQ16 = (s->impact) ? s->pitchQ16 : estPitchQ16;                  /* Q16.16 deg */
+  int32_t thetaQ16 = ffDegToRadQ16(ffQ16AddSat(pitchOutQ16, k->thetaOffsetQ16));  /* Q16.16 rad */
 
   if (phase == FF_PHASE_IMPACT) {
     ffEnter(s, FF_PHASE_FLIP);
@@ -375,7 +402,7 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
      * about 1 g; one that came off and falls feels about 0 g). */
     bool settled = ffQ16AbsSat(rateQ16) < k->perchRateQ16 &&
                    ffQ16AbsSat(ffQ16SubSat(thetaQ16, k->thetaRefQ16)) < k->perchBandQ16 &&
-                   ffQ16AbsSat(ffNormQ16(acc) - FF_Q16_ONE) < FF_PERCH_ACC_TOL_Q16;
+                   ffHeld(ffNormSqQ20(acc));
     s->settleTicks = settled ? ffIncSat(s->settleTicks) : 0u;
     if (s->settleTicks >= k->perchHoldTicks) {
       ffEnter(s, FF_PHASE_PERCHED);
@@ -385,13 +412,13 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
   }
 
   /* PD thrust law: u = kd*rate - kp*(thetaRef - theta) [N]. */
-  int32_t pTermQ16 = ffQ16MulSat(k->kpQ16, ffQ16SubSat(thetaQ16, k->thetaRefQ16));
-  int32_t dTermQ16 = ffQ16MulSat(k->kdQ16, rateQ16);
-  int32_t uQ16 = ffQ16AddSat(pTermQ16, dTermQ16);
+  int32_t pTermQ16 = ffQ16MulSat(k->kpQ16, ffQ16SubSat(thetaQ16, k->thetaRefQ16));  /* Q16.16 N */
+  int32_t dTermQ16 = ffQ16MulSat(k->kdQ16, rateQ16);                                 /* Q16.16 N */
+  int32_t uQ16 = ffQ16AddSat(pTermQ16, dTermQ16);                                    /* Q16.16 N */
   /* fraction of full in Q16.16, clamped to [0, 1], then scaled by the UQ0.16
    * maximum: 65536 * 65535 + 32768 < 2^32, result <= 65535. */
   uint32_t fracQ16 = (uint32_t)ffQ16Clamp(ffQ16MulSat(uQ16, k->invFullScaleQ16), 0, FF_Q16_ONE);
-  uint16_t flapThrust = (uint16_t)((fracQ16 * k->flapThrustMax + 32768u) >> 16);
+  uint16_t flapThrust = (uint16_t)((fracQ16 * k->flapThrustMax + 32768u) >> 16);  /* UQ0.16 */
 
   phase = (ffPhase_t)s->phase;
   out->phase = (uint8_t)phase;
