@@ -18,7 +18,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from host_tools.errors import UsageError
-from host_tools.names import USD_PHASE_EVENT  # re-exported: readers and the sim use it
+from host_tools.names import USD_PHASE_EVENT  # noqa: F401  (re-exported for the readers and the sim)
 
 
 #: Key of the time base inside a block mapping (see `FlightLog.from_blocks`).

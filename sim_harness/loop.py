@@ -159,7 +159,6 @@ def _result(cfg, raw: RawRun, record: bool, model: str):
 
 
 def _metrics(raw: RawRun, lib, t, R, C) -> dict:
-    held = R("HELD") > 0.5
     after = t >= raw.first_catch_t_s if raw.first_catch_t_s >= 0 else np.zeros_like(t, dtype=bool)
     impact_tick = C("IMPACTTICK")
     detected = impact_tick > 0

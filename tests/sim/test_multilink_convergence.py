@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("sim_harness._ffcore", reason="the cffi extension cannot be built (no C compiler)")
 scipy_integrate = pytest.importorskip("scipy.integrate", reason="scipy is a test dependency")
 
-from _mlhelp import CPlant, params  # noqa: E402
+from _mlhelp import CPlant  # noqa: E402
 from sim_harness import loop  # noqa: E402
 from sim_harness import multilink as ml  # noqa: E402
 
@@ -103,10 +103,9 @@ def test_that_a_ten_times_coarser_step_is_measurably_worse(reference):
 
 
 def test_that_the_closed_loop_trial_keeps_its_outcome_and_numbers_at_a_four_times_finer_schedule():
-    from sim_harness.core import CoreParams
     from sim_harness.trial import TrialConfig
 
-    cfg = TrialConfig(v0_mps=2.0, duration_s=3.0, core=CoreParams(pdFullScale_N=1.0, kd=3.0, perchBand_deg=10.0))
+    cfg = TrialConfig(v0_mps=2.0, duration_s=4.0)
     base = loop._result(cfg, loop.run_multilink_raw(cfg), False, "multilink")
     fine = loop._result(cfg, loop.run_multilink_raw(cfg, dt_fine_s=loop.DT_FINE_S / 4, dt_coarse_s=loop.DT_COARSE_S / 4),
                         False, "multilink")
