@@ -30,7 +30,9 @@ from sim_harness import motors as motor_model
 from sim_harness import multilink as ml
 from sim_harness.airframe import Airframe, G_MPS2, airframe_by_name
 
-DT_COARSE_S = 1e-4
+# Away from contact the implicit dampers keep 0.2 ms stable; halving it moved no outcome and
+# theta by < 0.1 deg (tests/sim/test_multilink_convergence.py checks a 4x finer schedule).
+DT_COARSE_S = 2e-4
 DT_FINE_S = 2e-6
 FINE_GAP_M = 1e-3
 FINE_AFTER_CATCH_S = 5e-3
