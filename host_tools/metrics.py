@@ -5,7 +5,7 @@
   horizontal specific force (acc in the pitch plane, rotated by the pitch)
   integrated from the start of the approach to the impact, assuming the
   vehicle was still at that start.
-- peak flip angle: the pitch farthest from the pitch at impact during the flip
+- peak flip angle: the pitch at the flip's first turning point after the impact
   (signed: which way it flips depends on the airframe), from the app's tracked
   pitch (not folded at 90 deg), else the pitch at impact plus integrated
   gyro.y, else the estimator's pitch (folds at 90 deg); and the paper's
@@ -95,14 +95,29 @@ def pitch_deg(log: FlightLog, t_imp: float) -> tuple[np.ndarray, np.ndarray, str
     return None
 
 
+#: the flip has turned back once the pitch comes back this far from its running extreme
+FLIP_TURN_BACK_DEG = 2.0
+
+
 def flip_extreme(t: np.ndarray, pitch: np.ndarray, t_imp: float, t_end: float) -> tuple[float, float] | None:
-    """(t_s, pitch_deg) farthest from the pitch at impact in [t_imp, t_end]: the flip's peak,
-    whichever way the airframe flips."""
+    """(t_s, pitch_deg) of the flip's peak in [t_imp, t_end], whichever way the airframe flips.
+
+    The peak is the first turning point, not the largest excursion: after a detachment the
+    vehicle may tumble through whole turns, which say nothing about the flip.
+    """
     w = _window(t, t_imp, t_end)
     tw, pw = t[w], pitch[w]
     if pw.size == 0:
         return None
-    k = int(np.argmax(np.abs(pw - pw[0])))
+    d = pw - pw[0]
+    moved = np.flatnonzero(np.abs(d) > FLIP_TURN_BACK_DEG)
+    if moved.size == 0:
+        k = int(np.argmax(np.abs(d)))
+        return float(tw[k]), float(pw[k])
+    away = d * np.sign(d[moved[0]])
+    back = np.flatnonzero(np.maximum.accumulate(away) - away > FLIP_TURN_BACK_DEG)
+    stop = back[0] if back.size else away.size
+    k = int(np.argmax(away[:stop]))
     return float(tw[k]), float(pw[k])
 
 

@@ -75,3 +75,15 @@ def test_that_metrics_are_json_ready():
 def test_that_the_peak_of_a_nose_down_flip_is_its_most_negative_pitch():
     m = trial_metrics(synthetic_trial(flip_sign=-1.0))
     assert m.peak_flip_angle_deg == pytest.approx(-190.0, abs=0.5)
+
+
+def test_that_a_tumble_after_the_flip_does_not_count_as_the_flips_peak():
+    import numpy as np
+
+    from host_tools.metrics import flip_extreme
+
+    t = np.linspace(0.0, 2.0, 201)
+    # Flip down to -56 deg at 0.2 s, swing back, then tumble through whole turns.
+    pitch = np.where(t < 0.2, -30.0 - 130.0 * t, -56.0 + 900.0 * (t - 0.2) ** 2)
+    peak_t, peak = flip_extreme(t, pitch, 0.0, 2.0)
+    assert peak == pytest.approx(-56.0) and peak_t == pytest.approx(0.2)
