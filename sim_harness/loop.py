@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +30,9 @@ from sim_harness import imu as imu_model
 from sim_harness import motors as motor_model
 from sim_harness import multilink as ml
 from sim_harness.airframe import Airframe, G_MPS2, airframe_by_name
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sim_harness.trial import TrialConfig
 
 # Away from contact the implicit dampers keep 0.2 ms stable; halving it moved no outcome and
 # theta by < 0.1 deg (tests/sim/test_multilink_convergence.py checks a 4x finer schedule).
@@ -74,6 +78,18 @@ def trial_airframe(cfg) -> Airframe:
     )
 
 
+def _imu_config(cfg: "TrialConfig") -> tuple[np.random.Generator, object]:
+    """The trial's RNG and its IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
+    from sim_harness.core import ffi
+
+    rng = np.random.default_rng(cfg.seed)
+    ip = imu_model.ImuParams()
+    acc_b, gyro_b = imu_model.draw_biases(ip, rng, cfg.imu_bias_scale)
+    imu_cfg = ffi.new("ffsimImuConfig_t *")
+    imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, cfg.imu_noise_scale)
+    return rng, imu_cfg
+
+
 def run_multilink_raw(cfg, dt_fine_s: float = DT_FINE_S, dt_coarse_s: float = DT_COARSE_S) -> RawRun:
     from sim_harness.core import Core, ffi, lib
 
@@ -85,11 +101,7 @@ def run_multilink_raw(cfg, dt_fine_s: float = DT_FINE_S, dt_coarse_s: float = DT
     q0, qd0 = ml.initial_state(pv, -math.radians(cfg.impact_pitch_deg), v_n, v_n * cfg.approach_s)
     core = Core(replace(cfg.core, strategy=cfg.strategy))
 
-    rng = np.random.default_rng(cfg.seed)
-    ip = imu_model.ImuParams()
-    acc_b, gyro_b = imu_model.draw_biases(ip, rng, cfg.imu_bias_scale)
-    imu_cfg = ffi.new("ffsimImuConfig_t *")
-    imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg)
 
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     loop_cfg.dtCoarse_s, loop_cfg.dtFine_s = dt_coarse_s, dt_fine_s
@@ -213,11 +225,7 @@ def run_simplified_raw(cfg) -> RawRun:
                     k_k_Npm=base.k_k_Npm * cfg.leg_stiffness_scale, b_k_Nspm=base.b_k_Nspm * cfg.leg_stiffness_scale)
     af = trial_airframe(cfg)
     core = Core(replace(cfg.core, strategy=cfg.strategy))
-    rng = np.random.default_rng(cfg.seed)
-    ip = imu_model.ImuParams()
-    acc_b, gyro_b = imu_model.draw_biases(ip, rng, cfg.imu_bias_scale)
-    imu_cfg = ffi.new("ffsimImuConfig_t *")
-    imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
     sim = ffi.new("ffsimSimpLoop_t *")
