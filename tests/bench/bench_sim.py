@@ -31,12 +31,12 @@ def main() -> int:
     rows = [
         ("multilink 3 s, flip-and-flap, 2 m/s, vertical (record=False)",
          TrialConfig(model="multilink", duration_s=3.0), False, 30.0),
-        ("multilink 3 s, Fig. 7 perch (crazyflie42, full scale 1 N, kd 3)",
-         TrialConfig(model="multilink", airframe="crazyflie42", core=CoreParams(pdFullScale_N=1.0, kd=3.0)), False, 30.0),
+        ("multilink 3 s, stiffer flap (full scale 1 N, kd 3)",
+         TrialConfig(model="multilink", duration_s=3.0, core=CoreParams(pdFullScale_N=1.0, kd=3.0)), False, 30.0),
         ("multilink 3 s, -30 deg wall (record=False)",
-         TrialConfig(model="multilink", wall_alpha_deg=-30.0), False, 30.0),
+         TrialConfig(model="multilink", wall_alpha_deg=-30.0, duration_s=3.0), False, 30.0),
         ("multilink 3 s with the FlightLog (record=True)",
-         TrialConfig(model="multilink"), True, None),
+         TrialConfig(model="multilink", duration_s=3.0), True, None),
         ("simplified 3 s, flip-and-flap, 1 m/s (record=False)",
          TrialConfig(model="simplified", v0_mps=1.0), False, 10.0),
     ]
