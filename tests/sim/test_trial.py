@@ -57,10 +57,16 @@ def test_that_an_unphysical_airframe_is_refused_naming_the_link(what):
 
 
 def test_that_a_trial_logs_the_firmware_names_and_the_sim_truth(fig7):
+    from host_tools import names
+
     log = fig7.log
     for name in ("acc.x", "acc.z", "gyro.y", "stateEstimate.pitch", "motor.m2", "flipflap.theta",
                  "flipflap.phase", "flipflap.flapThrust", "sim.theta", "sim.normalForce", "sim.magnetDemand"):
         assert log.has(name), name
+    # Every app log and every sim.* signal is under the one list's name, and nothing else is invented.
+    listed = {v.name for v in names.APP_LOGS + names.FIRMWARE_LOGS + names.SIM_LOGS}
+    assert {v.name for v in names.APP_LOGS + names.SIM_LOGS} <= set(log.names)
+    assert set(log.names) <= listed, set(log.names) - listed
     assert log.source == "sim"
     t, acc = log.signal("acc.x")
     assert np.all(np.diff(t) > 0) and np.all(np.abs(acc) <= 16.0)
