@@ -146,6 +146,8 @@ def _comparison(out: Path, results) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from host_tools import plots
+
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True, constrained_layout=True)
     for res in results:
         t, pitch = res.log.signal("sim.pitch")
@@ -166,5 +168,4 @@ def _comparison(out: Path, results) -> None:
     for a in (ax1, ax2):
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
-    fig.savefig(out / "comparison.png", dpi=110)
-    plt.close(fig)
+    plots.save_figure(fig, out / "comparison.png")

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from host_tools.plots import save_figure
 from sim_harness import simplified as sm
 from sim_harness.params_paper import (
     BX_EQ14_M,
@@ -469,8 +470,7 @@ def _plot_theta_min(path: Path, p: FlipParams) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _plot_k_k(path: Path, p: FlipParams, th_min: float) -> None:
@@ -487,8 +487,7 @@ def _plot_k_k(path: Path, p: FlipParams, th_min: float) -> None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _plot_energies(path: Path, p: FlipParams) -> None:
@@ -513,8 +512,7 @@ def _plot_energies(path: Path, p: FlipParams) -> None:
                 ax.set_ylabel("energy [J]")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _plot_fig6(path: Path, runs: list[sm.FlapRun], title: str) -> None:
@@ -535,8 +533,7 @@ def _plot_fig6(path: Path, runs: list[sm.FlapRun], title: str) -> None:
     axes[3].legend(fontsize=7, ncol=3)
     axes[3].set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _plot_f_max(path: Path, sweep: list[dict[str, Any]]) -> None:
@@ -553,8 +550,7 @@ def _plot_f_max(path: Path, sweep: list[dict[str, Any]]) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _plot_fig7(path: Path, f7: dict[str, Any]) -> bool:
@@ -576,8 +572,7 @@ def _plot_fig7(path: Path, f7: dict[str, Any]) -> bool:
     axes[0, 0].set_title("Fig. 7: multilink trial at 2 m/s, with and without the flap", fontsize=9)
     axes[-1, 0].set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
     return True
 
 
