@@ -306,20 +306,16 @@ def segment_imu(log: FlightLog, p: ImuParams = ImuParams()) -> Segmentation:
     if i_flap is None:  # no rotation at all: no flip
         i_flap = i_flip
 
-    ends = [(i, kind) for i, kind in ((i_quiet, PERCHED), (i_fall, DETACHED)) if i is not None and i >= i_flap]
-    # a stop before the flap turn found: the trial ended in the flip
-    early = [(i, kind) for i, kind in ((i_quiet, PERCHED), (i_fall, DETACHED)) if i is not None and i < i_flap]
-    if early:
-        i_end, kind = min(early)
-        segs.append(Segment(FLIP, float(t[i_flip]), float(t[i_end])))
-        segs.append(Segment(kind, float(t[i_end]), t_last))
-        instants[f"{kind}_start"] = float(t[i_end])
-        return Segmentation(tuple(segs), "imu", kind, None, instants)
-    segs.append(Segment(FLIP, float(t[i_flip]), float(t[i_flap])))
-    instants[f"{FLAP}_start"] = float(t[i_flap])
-    if ends:
-        i_end, kind = min(ends)
-        segs.append(Segment(FLAP, float(t[i_flap]), float(t[i_end])))
+    # The first stop ends the trial; before the flap turn was found it ends the flip itself.
+    stops = sorted((i, kind) for i, kind in ((i_quiet, PERCHED), (i_fall, DETACHED)) if i is not None)
+    in_flip = bool(stops) and stops[0][0] < i_flap
+    last_phase, i_start = (FLIP, i_flip) if in_flip else (FLAP, i_flap)
+    if not in_flip:
+        segs.append(Segment(FLIP, float(t[i_flip]), float(t[i_flap])))
+        instants[f"{FLAP}_start"] = float(t[i_flap])
+    if stops:
+        i_end, kind = stops[0]
+        segs.append(Segment(last_phase, float(t[i_start]), float(t[i_end])))
         segs.append(Segment(kind, float(t[i_end]), t_last))
         instants[f"{kind}_start"] = float(t[i_end])
         return Segmentation(tuple(segs), "imu", kind, None, instants)
