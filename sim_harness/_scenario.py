@@ -21,6 +21,8 @@ from typing import Callable
 
 import numpy as np
 
+from sim_harness.imu import lpf2p_coefficients, lpf2p_reference
+
 G_MPS2 = 9.81
 RAW_HZ = 1000
 TICK_HZ = 100
@@ -32,17 +34,11 @@ GYRO_NOISE_DPS_RTHZ = 0.01
 
 
 class Lpf2p:
-    """A 2-pole Butterworth low-pass (bilinear transform, direct form II) on one channel."""
+    """The firmware's 2-pole low-pass on one channel, one sample at a time (the closed-loop script
+    needs its output before the next input exists); coefficients and priming as sim_harness.imu."""
 
     def __init__(self, sample_hz: float, cutoff_hz: float) -> None:
-        fr = sample_hz / cutoff_hz
-        ohm = math.tan(math.pi / fr)
-        c = 1.0 + 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm
-        self.b0 = ohm * ohm / c
-        self.b1 = 2.0 * self.b0
-        self.b2 = self.b0
-        self.a1 = 2.0 * (ohm * ohm - 1.0) / c
-        self.a2 = (1.0 - 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm) / c
+        self.b0, self.b1, self.b2, self.a1, self.a2 = lpf2p_coefficients(sample_hz, cutoff_hz)
         self.d1 = self.d2 = 0.0
         self.primed = False
 
@@ -64,14 +60,8 @@ def filter_imu(acc_raw_g: np.ndarray, gyro_raw_dps: np.ndarray, seed: int | None
     sig_g = GYRO_NOISE_DPS_RTHZ * math.sqrt(RAW_HZ / 2) * noise_scale
     acc = np.clip(acc_raw_g + rng.normal(0.0, sig_a, acc_raw_g.shape), -ACC_CLIP_G, ACC_CLIP_G)
     gyro = np.clip(gyro_raw_dps + rng.normal(0.0, sig_g, gyro_raw_dps.shape), -GYRO_CLIP_DPS, GYRO_CLIP_DPS)
-    fa = [Lpf2p(RAW_HZ, 30.0) for _ in range(3)]
-    fg = [Lpf2p(RAW_HZ, 80.0) for _ in range(3)]
-    out_a = np.empty_like(acc)
-    out_g = np.empty_like(gyro)
-    for i in range(len(acc)):
-        for k in range(3):
-            out_a[i, k] = fa[k].apply(acc[i, k])
-            out_g[i, k] = fg[k].apply(gyro[i, k])
+    out_a = np.column_stack([lpf2p_reference(acc[:, k], RAW_HZ, 30.0) for k in range(3)])
+    out_g = np.column_stack([lpf2p_reference(gyro[:, k], RAW_HZ, 80.0) for k in range(3)])
     return out_a[DECIM - 1::DECIM], out_g[DECIM - 1::DECIM]
 
 

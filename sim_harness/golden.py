@@ -20,6 +20,8 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from sim_harness.imu import lpf2p_reference
+
 MAGIC = 0x56474646  # "FFGV"
 VERSION = 1
 VECTOR_MAGIC = 0x54434556  # "VECT"
@@ -192,17 +194,6 @@ def raw_samples(
     )
 
 
-def _lowpass(x: np.ndarray, fc_hz: float, fs_hz: float) -> np.ndarray:
-    """First-order low-pass, as the firmware smooths acc before the 100 Hz core sees it."""
-    a = 1.0 - math.exp(-2.0 * math.pi * fc_hz / fs_hz)
-    y = np.empty_like(x)
-    acc = x[0]
-    for i, v in enumerate(x):
-        acc = acc + a * (v - acc)
-        y[i] = acc
-    return y
-
-
 @dataclass(frozen=True)
 class Maneuver:
     """A scripted perching run in the core's conventions (see ff_core.h)."""
@@ -271,7 +262,7 @@ def scripted(m: Maneuver, params: tuple[float, ...], name: str) -> Vector:
     fine = np.zeros(n * 10)
     k0 = i0 * 10 - 4
     fine[k0 : k0 + 8] = -m.impact_g
-    acc[:, 0] += _lowpass(fine, 30.0, 1000.0)[::10]
+    acc[:, 0] += lpf2p_reference(fine, 1000.0, 30.0)[::10]
     acc[i0 + 2 :, 0] += 0.5 * np.sin(np.radians(pitch_true[i0 + 2 :]))
     acc += rng.normal(0.0, m.noise_g, acc.shape)
     gyro = np.zeros((n, 3))
