@@ -82,6 +82,27 @@ APP_LOGS: tuple[Var, ...] = (
     Var("flipflap.impactTick", "UINT32", "", "100 Hz tick of the detected impact, 0 if none"),
 )
 
+# Firmware log variables of the app task (group "flipflapApp"): the maneuver's bookkeeping, which
+# no simulation writes.
+APP_TASK_LOGS: tuple[Var, ...] = (
+    Var("flipflapApp.refused", "UINT8", "", "why the latest go was refused, index into APP_REFUSALS"),
+    Var("flipflapApp.end", "UINT8", "", "why the latest maneuver ended, index into APP_END_REASONS"),
+    Var("flipflapApp.state", "UINT8", "", "app state: 0 idle, 1 running, 2 ending, 3 pre-feed, 4 level hold"),
+    Var("flipflapApp.hoverThrust", "UINT16", "", "hover thrust command the level hold flies, measured before go"),
+)
+
+# Why the app refused a go (flipflapApp.refused indexes it; flipflap_app.h flipflapRefused_t).
+APP_REFUSALS: tuple[str, ...] = (
+    "none", "params", "platform", "controller", "not_flying", "client_streaming", "motor_power_set",
+    "previous", "firmware",
+)
+
+# Why a maneuver ended (flipflapApp.end indexes it; flipflap_app.h flipflapEnd_t).
+APP_END_REASONS: tuple[str, ...] = (
+    "none", "perched", "abort", "stop", "timeout", "controller", "client", "highlevel", "missed_wall",
+    "free_fall", "supervisor",
+)
+
 # Stock firmware log variables the tools read beside the app's own.
 FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("acc.x", "FLOAT", "g", "body x specific force"),
@@ -164,6 +185,9 @@ APP_PARAMS: tuple[Param, ...] = (
     Param("flipflap.flapArmRate", "FLOAT", "deg/s", "flapArmRate_dps", "flip-up rate that arms the flap"),
     Param("flipflap.go", "UINT8", "", "", "write 1 to start a maneuver, 0 to stop"),
 )
+
+# The app's bench switch: never a trial's tunable (host tools leave it alone; a user sets it by hand).
+APP_BENCH_PARAM = Param("flipflap.bench", "UINT8", "", "", "1: propellers-off bench mode, go accepted on the ground")
 
 # The firmware's tumble check: the app (not the host) turns it off for a
 # maneuver and restores it after; the host only records its value.

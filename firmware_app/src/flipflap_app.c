@@ -1,38 +1,58 @@
+// SPDX-License-Identifier: MIT
 /**
- * flipflap app: appMain() and the maneuver's start, feed, timeouts and end.
+ * flipflap app: appMain() and the maneuver's start checks, feed, timeouts and end.
  */
 #include <stdbool.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "app.h"
 #include "FreeRTOS.h"
 #include "task.h"
 #include "commander.h"
+#include "controller.h"
 /*
  * crtp_commander_high_level.h pulls in the firmware's math3d.h, whose fcloseulps() calls fabsf on an
  * int. The firmware builds without -Wextra; this app adds it (src/Kbuild), which turns on
  * -Wabsolute-value, and the firmware's -Werror would stop the build on a header we don't own.
+ * planner.h declares the planner states crtp_commander_high_level.h returns (planner.h:47).
  */
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wabsolute-value"
+#include "planner.h"
 #include "crtp_commander_high_level.h"
 #pragma GCC diagnostic pop
 #include "supervisor.h"
+#include "platform.h"
 #include "param.h"
+#include "log.h"
+#include "eventtrigger.h"
 
 #define DEBUG_MODULE "FLIPFLAP"
 #include "debug.h"
 
 #include "flipflap_app.h"
+#include "flipflap_controller.h"
 #include "flipflap_handoff.h"
 #include "flipflap_motors.h"
 #include "flipflap_params.h"
 
+#ifdef CONFIG_PLATFORM_CF21BL
+#error "flipflap: the Crazyflie 2.1 Brushless arms with an idle thrust (capMinThrust), so its motors off still spin: the maneuver's motor cuts do not hold there"
+#endif
+
+/* Decoded by the host tools: one record per phase change, stamped in us by the uSD deck. */
+EVENTTRIGGER(flipflapPhase, uint8, phase, uint32, tick)
+
+/* The Crazyflie 2.1 Brushless's device type (platform_cf21bl.c:39). */
+#define FLIPFLAP_APP_BRUSHLESS_TYPE "C21B"
+
 static struct {
   flipflapAppState_t state;
   flipflapEnd_t lastEnd;
-  uint32_t startMs;     // ms, start posted
-  uint32_t endMs;       // ms, end hold started
+  flipflapRefused_t lastRefusal;
+  uint32_t startMs;     // ms, START posted
+  uint32_t stateMs;     // ms, the pre-feed, level hold or end hold started
   uint32_t timeoutMs;   // ms, maneuver length allowed
   uint32_t beatMs;      // ms, controller status last seen advancing
   uint16_t beat;
@@ -42,14 +62,52 @@ static struct {
   bool resetWanted;     // post a RESET as soon as the slot is free
   bool tumbleSaved;
   int tumbleValue;      // supervisor.tmblChckEn before the maneuver
+  bool plannerFlew;     // the high-level planner flew the vehicle when go came
+  bool bench;           // the maneuver runs in bench mode
+  bool levelDone;       // the level hold's time is over (the hand-back was asked for)
   setpoint_t setpoint;  // the app's setpoint, fed every tick while a maneuver runs
 } app;
 
 static paramVarId_t tumbleId;
+static paramVarId_t motorPowerId;
 
-static const char *const endNames[] = {
-  "none", "perched", "abort", "stop", "timeout", "controller silent", "client setpoint",
+// Log mirrors (names.APP_LOGS).
+static uint8_t logRefused;
+static uint8_t logEnd;
+static uint8_t logState;
+static uint16_t logHoverThrust;
+
+static const char *const endNames[FLIPFLAP_END_COUNT] = {
+  "none", "perched", "abort", "stop", "timeout", "controller", "client", "highlevel", "missed_wall",
+  "free_fall", "supervisor",
 };
+
+static const char *const refusalNames[FLIPFLAP_REFUSED_COUNT] = {
+  "none", "params", "platform", "controller", "not_flying", "client_streaming", "motor_power_set",
+  "previous", "firmware",
+};
+
+static const char *const refusalTexts[FLIPFLAP_REFUSED_COUNT] = {
+  "",
+  "no valid params",
+  "a Crazyflie 2.1 Brushless: its motors idle when off",
+  "stabilizer.controller is not the flipflap (out-of-tree) controller",
+  "the supervisor does not say flying (take off first, or flipflap.bench=1 with propellers off)",
+  "a client is streaming setpoints (stop it, or send notify_setpoint_stop)",
+  "motorPowerSet.enable overrides the motors",
+  "the previous maneuver has not been handed back yet",
+  "a firmware param the app needs was not found",
+};
+
+const char *flipflapAppEndName(int reason)
+{
+  return (reason >= 0 && reason < FLIPFLAP_END_COUNT) ? endNames[reason] : "";
+}
+
+const char *flipflapAppRefusalName(int reason)
+{
+  return (reason >= 0 && reason < FLIPFLAP_REFUSED_COUNT) ? refusalNames[reason] : "";
+}
 
 static bool flipflapAppIsTerminal(uint8_t phase)
 {
@@ -61,6 +119,16 @@ static void flipflapAppFeed(void)
   commanderSetSetpoint(&app.setpoint, FLIPFLAP_COMMANDER_PRIORITY);
 }
 
+static bool flipflapAppClientAbove(void)
+{
+  return commanderGetActivePriority() > FLIPFLAP_COMMANDER_PRIORITY;
+}
+
+static bool flipflapAppPlannerActive(void)
+{
+  return crtpCommanderHighLevelGetPlannerState() != TRAJECTORY_STATE_DISABLED;
+}
+
 /*
  * Ending: the controller holds the motors off whatever the setpoint says, so
  * the app may take the commander back from a client (a lone stop packet would
@@ -69,90 +137,167 @@ static void flipflapAppFeed(void)
  */
 static void flipflapAppFeedEnding(void)
 {
-  if (commanderGetActivePriority() > FLIPFLAP_COMMANDER_PRIORITY) {
+  if (flipflapAppClientAbove()) {
     commanderRelaxPriority();
   }
   flipflapAppFeed();
 }
 
-static void flipflapAppRefuse(const char *why)
+static void flipflapAppRestoreTumble(void)
 {
-  DEBUG_PRINT("start refused: %s\n", why);
+  if (app.tumbleSaved) {
+    paramSetInt(tumbleId, app.tumbleValue);
+    app.tumbleSaved = false;
+  }
+}
+
+static void flipflapAppRefuse(flipflapRefused_t why)
+{
+  app.lastRefusal = why;
+  logRefused = (uint8_t)why;
+  DEBUG_PRINT("start refused: %s\n", refusalTexts[why]);
   flipflapParamsGoReset();
+}
+
+static bool flipflapAppIsBrushless(void)
+{
+  const char *type = platformConfigGetDeviceType();
+  return (type != NULL) && (strcmp(type, FLIPFLAP_APP_BRUSHLESS_TYPE) == 0);
+}
+
+static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status)
+{
+  if (flipflapParamsConfig() == NULL || flipflapParamsValid() == NULL) {
+    return FLIPFLAP_REFUSED_PARAMS;
+  }
+  if (flipflapAppIsBrushless()) {
+    return FLIPFLAP_REFUSED_PLATFORM;
+  }
+  if (controllerGetType() != ControllerTypeOot) {
+    return FLIPFLAP_REFUSED_CONTROLLER;
+  }
+  // supervisorCanFly() is true on the floor too (ReadyToFly, Landed: supervisor.c:132-140).
+  if (!supervisorCanFly() || (!supervisorIsFlying() && flipflapParamsBench() == 0u)) {
+    return FLIPFLAP_REFUSED_NOT_FLYING;
+  }
+  if (flipflapAppClientAbove() && commanderGetInactivityTime() < FLIPFLAP_APP_CLIENT_RECENT_MS) {
+    return FLIPFLAP_REFUSED_CLIENT;
+  }
+  if (!PARAM_VARID_IS_VALID(tumbleId) || !PARAM_VARID_IS_VALID(motorPowerId)) {
+    return FLIPFLAP_REFUSED_FIRMWARE;
+  }
+  // motorPowerSet overrides every motor command, the supervisor's stop included (motors.c:709-716).
+  if (paramGetUint(motorPowerId) != 0u) {
+    return FLIPFLAP_REFUSED_MOTOR_POWER;
+  }
+  if (flipflapHandoffIsPending(flipflapHandoffShared()) || status->active) {
+    return FLIPFLAP_REFUSED_PREVIOUS;
+  }
+  return FLIPFLAP_REFUSED_NONE;
+}
+
+static void flipflapAppSetLevel(void)
+{
+  flipflapSetpointAttitude(&app.setpoint, 0.0f, (float)flipflapControllerHoverThrust());
+}
+
+static void flipflapAppBegin(const flipflapStatus_t *status, uint32_t nowMs)
+{
+  const flipflapRefused_t why = flipflapAppCheckStart(status);
+  if (why != FLIPFLAP_REFUSED_NONE) {
+    flipflapAppRefuse(why);
+    return;
+  }
+  app.lastRefusal = FLIPFLAP_REFUSED_NONE;
+  logRefused = 0;
+  app.bench = flipflapParamsBench() != 0u;
+  app.plannerFlew = crtpCommanderHighLevelGetPlannerState() == TRAJECTORY_STATE_FLYING;
+  // The high-level planner writes at the app's priority at 100 Hz just before
+  // the controller runs (stabilizer.c:335-337): a null setpoint when stopped,
+  // which would stop the maneuver, or its hover, which would fly the vehicle
+  // back there. Disabled, it writes nothing until the hand-back. No priority
+  // of the app's own avoids it: the only one between the planner's and the
+  // client's is none (commander.h: 1 and 2).
+  (void)crtpCommanderHighLevelDisable();
+  // From here on any client setpoint outranks the app's feed, including one
+  // from a client that flew the vehicle until now.
+  commanderRelaxPriority();
+  flipflapAppSetLevel();
+  flipflapAppFeed();
+  app.state = FLIPFLAP_APP_PREFEED;
+  app.stateMs = nowMs;
+  app.stopWanted = false;
+  if (app.bench) {
+    DEBUG_PRINT("BENCH MODE: propellers must be off\n");
+  }
+  DEBUG_PRINT("maneuver starting: level for %u ms\n", (unsigned int)FLIPFLAP_APP_PREFEED_MS);
 }
 
 static void flipflapAppStart(uint32_t nowMs)
 {
   const ffConfig_t *config = flipflapParamsConfig();
   const ffParams_t *params = flipflapParamsValid();
-  if (config == NULL || params == NULL) {
-    flipflapAppRefuse("no valid params");
-    return;
-  }
-  if (!supervisorCanFly()) {
-    flipflapAppRefuse("the supervisor does not allow flight");
-    return;
-  }
-  if (!PARAM_VARID_IS_VALID(tumbleId)) {
-    flipflapAppRefuse("supervisor.tmblChckEn not found");
-    return;
-  }
-  if (flipflapHandoffIsPending(flipflapHandoffShared())) {
-    flipflapAppRefuse("the controller has not taken the previous request");
-    return;
-  }
-
   app.tumbleValue = paramGetInt(tumbleId);
   app.tumbleSaved = true;
   paramSetInt(tumbleId, 0);
 
-  // The high-level planner writes at the app's priority at 100 Hz just before
-  // the controller runs (stabilizer.c): a null setpoint when stopped (the
-  // state it boots in and that any client setpoint leaves it in), which would
-  // stop the maneuver within one tick, or its hover after a takeoff, which
-  // would fly the vehicle back there. Disabled, it writes nothing until the
-  // hand-back. No priority of the app's own avoids it: the only one between
-  // the planner's and the client's is none (commander.h: 1 and 2).
-  (void)crtpCommanderHighLevelDisable();
-  // From here on any client setpoint outranks the app's feed (and stops the
-  // maneuver), including one from a client that flew the vehicle until now.
-  commanderRelaxPriority();
   flipflapSetpointAttitude(&app.setpoint, -params->approachPitch_deg, (float)config->approachThrust);
   const float total_s = params->approachDuration_s + params->flipTimeout_s + params->flapTimeout_s;
   app.timeoutMs = (uint32_t)(total_s * 1000.0f) + FLIPFLAP_APP_TIMEOUT_MARGIN_MS;
   app.startMs = nowMs;
   app.beatMs = nowMs;
   app.startTaken = false;
-  app.stopWanted = false;
   app.state = FLIPFLAP_APP_RUNNING;
   flipflapAppFeed();
   // Posted last: the stabilizer task can run between any two of these lines,
   // and a START taken before the approach setpoint is in the commander would
-  // meet the planner's null or the client's last setpoint and stop at once.
-  // Until the controller's next tick the PID flies the approach either way.
+  // fly the pre-feed's level setpoint for one tick.
   (void)flipflapHandoffPost(flipflapHandoffShared(), FLIPFLAP_REQUEST_START, config);
-  DEBUG_PRINT("maneuver started\n");
 }
 
+static void flipflapAppSetEnd(flipflapEnd_t reason)
+{
+  app.lastEnd = reason;
+  logEnd = (uint8_t)reason;
+  DEBUG_PRINT("maneuver ended: %s\n", endNames[reason]);
+}
+
+/* Motors off: the null setpoint until the supervisor has seen the motors stop. */
 static void flipflapAppEnd(flipflapEnd_t reason, uint32_t nowMs)
 {
   app.state = FLIPFLAP_APP_ENDING;
-  app.lastEnd = reason;
-  app.endMs = nowMs;
+  app.stateMs = nowMs;
   // Perched and abort are the core's own ends; anything else must stop it.
   app.stopWanted = (reason != FLIPFLAP_END_PERCHED) && (reason != FLIPFLAP_END_ABORT);
   flipflapSetpointNull(&app.setpoint);
   flipflapAppFeedEnding();
   flipflapParamsGoReset();
-  DEBUG_PRINT("maneuver ended: %s\n", endNames[reason]);
+  flipflapAppSetEnd(reason);
+  if (reason == FLIPFLAP_END_HIGHLEVEL) {
+    // Past the approach the vehicle is on the wall or falling: a land or go_to
+    // flown from here would spin the motors up on it. The planner is stopped
+    // (motors off, as it boots) and the command dropped.
+    (void)crtpCommanderHighLevelStop();
+    DEBUG_PRINT("the high-level command is dropped: the vehicle was past the approach\n");
+  }
+}
+
+/* The commander's setpoint (a client's, the planner's) flies on: no null hold. */
+static void flipflapAppHandBack(flipflapEnd_t reason)
+{
+  flipflapAppRestoreTumble();
+  app.resetWanted = true;
+  app.stopWanted = false;
+  app.state = FLIPFLAP_APP_IDLE;
+  flipflapParamsGoReset();
+  if (reason != FLIPFLAP_END_NONE) {
+    flipflapAppSetEnd(reason);
+  }
 }
 
 static void flipflapAppFinish(void)
 {
-  if (app.tumbleSaved) {
-    paramSetInt(tumbleId, app.tumbleValue);
-    app.tumbleSaved = false;
-  }
+  flipflapAppRestoreTumble();
   app.resetWanted = true;
   app.stopWanted = false;
   // The planner back to stopped, as it boots: it requests motors off (the
@@ -173,10 +318,45 @@ static void flipflapAppPostPending(void)
   }
 }
 
+static void flipflapAppPrefeed(uint8_t go, uint32_t nowMs)
+{
+  if (flipflapAppClientAbove()) {
+    flipflapAppHandBack(FLIPFLAP_END_CLIENT);
+  } else if (flipflapAppPlannerActive()) {
+    flipflapAppHandBack(FLIPFLAP_END_HIGHLEVEL);
+  } else if (!supervisorCanFly()) {
+    flipflapAppEnd(FLIPFLAP_END_SUPERVISOR, nowMs);
+  } else if (go == 0u) {
+    flipflapAppEnd(FLIPFLAP_END_STOP, nowMs);
+  } else if (nowMs - app.stateMs >= FLIPFLAP_APP_PREFEED_MS) {
+    flipflapAppStart(nowMs);
+  } else {
+    flipflapAppFeed();
+  }
+}
+
+static flipflapEnd_t flipflapAppEndOfCause(uint8_t cause)
+{
+  switch (cause) {
+    case FLIPFLAP_CAUSE_CLIENT:
+      return FLIPFLAP_END_CLIENT;
+    case FLIPFLAP_CAUSE_HIGHLEVEL:
+      return FLIPFLAP_END_HIGHLEVEL;
+    case FLIPFLAP_CAUSE_FREE_FALL:
+      return FLIPFLAP_END_FREE_FALL;
+    case FLIPFLAP_CAUSE_SUPERVISOR:
+      return FLIPFLAP_END_SUPERVISOR;
+    case FLIPFLAP_CAUSE_REINIT:
+      return FLIPFLAP_END_CONTROLLER;
+    case FLIPFLAP_CAUSE_SETPOINT:
+      return FLIPFLAP_END_ABORT;
+    default:
+      return FLIPFLAP_END_NONE;
+  }
+}
+
 static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t nowMs)
 {
-  flipflapAppFeed();
-
   if (!app.startTaken) {
     if (!flipflapHandoffIsPending(flipflapHandoffShared())) {
       app.startTaken = true;
@@ -186,17 +366,38 @@ static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t 
       return;
     }
   }
+  const bool started = app.startTaken && status->active;
+  const flipflapEnd_t caused = started ? flipflapAppEndOfCause(status->cause) : FLIPFLAP_END_NONE;
 
-  if (commanderGetActivePriority() > FLIPFLAP_COMMANDER_PRIORITY) {
-    // A client's setpoint (the controller has latched its stop already).
-    flipflapAppEnd(FLIPFLAP_END_CLIENT, nowMs);
+  if (started && status->handedBack) {
+    flipflapAppHandBack(caused);
+  } else if (started && status->phase == FF_PHASE_ABORT && status->abortReason == FF_ABORT_APPROACH_TIMEOUT) {
+    // The controller flies it level at hover thrust since that tick.
+    app.state = FLIPFLAP_APP_LEVEL;
+    app.stateMs = nowMs;
+    app.levelDone = false;
+    flipflapAppRestoreTumble();
+    flipflapAppSetLevel();
+    flipflapAppFeed();
+    flipflapParamsGoReset();
+    flipflapAppSetEnd(FLIPFLAP_END_MISSED);
+  } else if (caused != FLIPFLAP_END_NONE) {
+    flipflapAppEnd(caused, nowMs);
+  } else if (flipflapAppClientAbove()) {
+    if (!started || status->phase == FF_PHASE_APPROACH) {
+      // The controller hands the approach to the client in the sample it sees
+      // the setpoint (its status may not say so yet): no null feed here.
+      flipflapAppHandBack(FLIPFLAP_END_CLIENT);
+    } else {
+      flipflapAppEnd(FLIPFLAP_END_CLIENT, nowMs);
+    }
   } else if (app.startTaken && status->beat != app.takenBeat && !status->active) {
     // A tick after the START was taken says no maneuver runs: the START was
-    // wiped (a controller re-init), and the approach setpoint fed now would
-    // fly with no detection. The status read with the take may predate it.
-    DEBUG_PRINT("the controller lost the start\n");
+    // wiped (a controller re-init). The status read with the take may predate it.
     flipflapAppEnd(FLIPFLAP_END_CONTROLLER, nowMs);
-  } else if (app.startTaken && status->active && flipflapAppIsTerminal(status->phase)) {
+  } else if (!supervisorCanFly()) {
+    flipflapAppEnd(FLIPFLAP_END_SUPERVISOR, nowMs);
+  } else if (started && flipflapAppIsTerminal(status->phase)) {
     flipflapAppEnd(status->phase == FF_PHASE_PERCHED ? FLIPFLAP_END_PERCHED : FLIPFLAP_END_ABORT, nowMs);
   } else if (nowMs - app.beatMs > FLIPFLAP_APP_BEAT_TIMEOUT_MS) {
     flipflapAppEnd(FLIPFLAP_END_CONTROLLER, nowMs);
@@ -204,18 +405,78 @@ static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t 
     flipflapAppEnd(FLIPFLAP_END_STOP, nowMs);
   } else if (nowMs - app.startMs > app.timeoutMs) {
     flipflapAppEnd(FLIPFLAP_END_TIMEOUT, nowMs);
+  } else {
+    if (started && status->phase != FF_PHASE_APPROACH && status->phase != FF_PHASE_IDLE) {
+      // Past the approach: nothing any controller would fly (the controller
+      // itself wrote it at that tick).
+      flipflapSetpointNull(&app.setpoint);
+    }
+    flipflapAppFeed();
   }
 }
 
-static void flipflapAppHoldEnd(uint8_t go, uint32_t nowMs)
+static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
+{
+  if (status->handedBack) {
+    flipflapAppHandBack(FLIPFLAP_END_NONE);
+    DEBUG_PRINT("missed wall: handed back to the %s\n",
+                (status->cause == FLIPFLAP_CAUSE_CLIENT) ? "client" : "high-level planner");
+    return;
+  }
+  if (!supervisorCanFly()) {
+    app.state = FLIPFLAP_APP_ENDING;
+    app.stateMs = nowMs;
+    flipflapSetpointNull(&app.setpoint);
+    flipflapAppFeedEnding();
+    return;
+  }
+  flipflapAppFeed();
+  if (!app.levelDone && nowMs - app.stateMs >= FLIPFLAP_APP_LEVEL_HOLD_MS) {
+    app.levelDone = true;
+    // Held level for the hold once; the planner lands it, else the client takes it.
+    if (app.plannerFlew) {
+      // A land re-activates a disabled planner from the position it tracked
+      // (crtp_commander_high_level.c:359-362, 601-628); velocity 0: its default.
+      (void)crtpCommanderHighLevelLandWithVelocity(0.0f, 0.0f, false);
+      DEBUG_PRINT("missed wall: landing with the high-level planner\n");
+    } else {
+      DEBUG_PRINT("missed wall: hovering level until the client sends a setpoint\n");
+    }
+  }
+}
+
+static void flipflapAppHoldEnd(uint32_t nowMs)
 {
   flipflapAppFeedEnding();
-  if (go != 0u) {
-    DEBUG_PRINT("go ignored: the previous maneuver is still ending\n");
-    flipflapParamsGoReset();
-  }
-  if (nowMs - app.endMs >= FLIPFLAP_APP_END_HOLD_MS) {
+  if (nowMs - app.stateMs >= FLIPFLAP_APP_END_HOLD_MS) {
     flipflapAppFinish();
+  }
+}
+
+/* The controller's queued phase changes become uSD events here, off the stabilizer task. */
+static void flipflapAppFirePhaseEvents(void)
+{
+  uint8_t phase;
+  uint32_t tick;
+  while (flipflapHandoffPopPhase(flipflapHandoffShared(), &phase, &tick)) {
+    eventTrigger_flipflapPhase_payload.phase = phase;
+    eventTrigger_flipflapPhase_payload.tick = tick;
+    eventTrigger(&eventTrigger_flipflapPhase);
+  }
+}
+
+static void flipflapAppPrintNotes(void)
+{
+  const unsigned int notes = atomic_exchange(&flipflapHandoffShared()->notes, 0u);
+  if ((notes & FLIPFLAP_NOTE_REINIT) != 0u) {
+    DEBUG_PRINT("controller re-initialised during a maneuver: motors off\n");
+  }
+  if ((notes & FLIPFLAP_NOTE_DEFAULTS_REFUSED) != 0u) {
+    DEBUG_PRINT("the core refused its default config\n");
+  }
+  if (flipflapParamsTakeBenchChanged()) {
+    DEBUG_PRINT("%s\n", (flipflapParamsBench() != 0u) ? "BENCH MODE on: go accepted on the ground, propellers must be off"
+                                                      : "bench mode off");
   }
 }
 
@@ -224,13 +485,13 @@ void flipflapAppInit(void)
   flipflapParamsInit();
   flipflapParamsLookUp();
   tumbleId = paramGetVarId("supervisor", "tmblChckEn");
+  motorPowerId = paramGetVarId("motorPowerSet", "enable");
+  memset(&app, 0, sizeof(app));
   app.state = FLIPFLAP_APP_IDLE;
   app.lastEnd = FLIPFLAP_END_NONE;
-  app.tumbleSaved = false;
-  app.stopWanted = false;
-  app.resetWanted = false;
-  app.beat = 0;
-  app.beatMs = 0;
+  app.lastRefusal = FLIPFLAP_REFUSED_NONE;
+  logRefused = 0;
+  logEnd = 0;
   flipflapSetpointNull(&app.setpoint);
 }
 
@@ -239,6 +500,8 @@ void flipflapAppStep(uint32_t nowMs)
   if (flipflapParamsTakeDirty()) {
     (void)flipflapParamsCheck();
   }
+  flipflapAppFirePhaseEvents();
+  flipflapAppPrintNotes();
 
   flipflapStatus_t status;
   flipflapHandoffStatus(flipflapHandoffShared(), &status);
@@ -248,21 +511,36 @@ void flipflapAppStep(uint32_t nowMs)
   }
 
   const uint8_t go = flipflapParamsGo();
+  if (go != 0u && app.state != FLIPFLAP_APP_IDLE && app.state != FLIPFLAP_APP_RUNNING &&
+      app.state != FLIPFLAP_APP_PREFEED) {
+    flipflapAppRefuse(FLIPFLAP_REFUSED_PREVIOUS);
+  }
   switch (app.state) {
     case FLIPFLAP_APP_IDLE:
       flipflapAppPostPending();
-      if (go != 0u) {
-        flipflapAppStart(nowMs);
+      if (go != 0u && (app.resetWanted || flipflapHandoffIsPending(flipflapHandoffShared()))) {
+        break;  // the previous maneuver's own RESET is on its way: go waits a tick for it
       }
+      if (go != 0u) {
+        flipflapAppBegin(&status, nowMs);
+      }
+      break;
+    case FLIPFLAP_APP_PREFEED:
+      flipflapAppPrefeed(go, nowMs);
       break;
     case FLIPFLAP_APP_RUNNING:
       flipflapAppRun(&status, go, nowMs);
       break;
+    case FLIPFLAP_APP_LEVEL:
+      flipflapAppLevel(&status, nowMs);
+      break;
     default:
       flipflapAppPostPending();
-      flipflapAppHoldEnd(go, nowMs);
+      flipflapAppHoldEnd(nowMs);
       break;
   }
+  logState = (uint8_t)app.state;
+  logHoverThrust = flipflapControllerHoverThrust();
 }
 
 flipflapAppState_t flipflapAppState(void)
@@ -273,6 +551,11 @@ flipflapAppState_t flipflapAppState(void)
 flipflapEnd_t flipflapAppLastEnd(void)
 {
   return app.lastEnd;
+}
+
+flipflapRefused_t flipflapAppLastRefusal(void)
+{
+  return app.lastRefusal;
 }
 
 void appMain(void)
@@ -286,3 +569,17 @@ void appMain(void)
     flipflapAppStep(T2M(xTaskGetTickCount()));
   }
 }
+
+/**
+ * The app task's view of the maneuver, at 100 Hz (host_tools/names.py APP_LOGS).
+ */
+LOG_GROUP_START(flipflapApp)
+/** @brief Why the latest go was refused, index into names.APP_REFUSALS (0 none) [index] */
+LOG_ADD(LOG_UINT8, refused, &logRefused)
+/** @brief Why the latest maneuver ended, index into names.APP_END_REASONS (0 none) [index] */
+LOG_ADD(LOG_UINT8, end, &logEnd)
+/** @brief App state: 0 idle, 1 running, 2 ending, 3 pre-feed, 4 level hold [index] */
+LOG_ADD(LOG_UINT8, state, &logState)
+/** @brief Hover thrust command the level hold flies, measured before go [0..65535] */
+LOG_ADD(LOG_UINT16, hoverThrust, &logHoverThrust)
+LOG_GROUP_STOP(flipflapApp)

@@ -1,13 +1,24 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap app: the maneuver's supervisor in the app task (100 Hz).
  *
- * On flipflap.go it hands a START with the last valid config to the
- * controller, turns the supervisor's tumble check off, and feeds the
- * commander every tick so its watchdog never levels or locks the vehicle.
- * Whatever ends the maneuver (perched, abort, a stop, a timeout, a silent
- * controller) it feeds the null setpoint (motors off) until the supervisor
- * has seen the motors stop, then restores the tumble check, hands the
- * vehicle back to ordinary flight and sets go back to 0.
+ * On flipflap.go it checks that the vehicle may start (flying, this app's
+ * controller, no client streaming, no motorPowerSet override, the previous
+ * maneuver handed back, a cf2 platform), refusing with a console line and
+ * flipflap.refused otherwise. It then pre-feeds a level attitude setpoint
+ * (the stock PID's mode change happens in hover), turns the supervisor's
+ * tumble check off and hands a START with the last valid config to the
+ * controller, feeding the commander every tick so its watchdog never levels
+ * or locks the vehicle. How it ends:
+ *  - a client setpoint or a high-level command in the approach: the
+ *    controller has flown the commander's setpoint since that sample; the app
+ *    only tidies up (no motor drop);
+ *  - a missed wall (the core's approach timeout): level at hover thrust for
+ *    FLIPFLAP_APP_LEVEL_HOLD_MS, then landed by the planner if it flew the
+ *    vehicle before go, else handed to the client;
+ *  - anything else (perched, abort, stop, free fall, timeouts): the null
+ *    setpoint (motors off) until the supervisor has seen the motors stop.
+ * Then it restores the tumble check and sets go back to 0.
  */
 #ifndef FLIPFLAP_APP_H
 #define FLIPFLAP_APP_H
@@ -19,8 +30,8 @@
  * The app feeds the commander at the high-level commander's priority
  * (COMMANDER_PRIORITY_HIGHLEVEL, the lowest that flies; commander.h), below a
  * client's (COMMANDER_PRIORITY_CRTP): a client's setpoint is then never
- * overwritten by the app's next feed, and the controller stops the maneuver on
- * it (the commander's active priority is above the app's).
+ * overwritten by the app's next feed, and the controller sees it (the
+ * commander's active priority is above the app's).
  */
 #define FLIPFLAP_COMMANDER_PRIORITY COMMANDER_PRIORITY_HIGHLEVEL
 
@@ -34,17 +45,37 @@
 #define FLIPFLAP_APP_TIMEOUT_MARGIN_MS 500u
 /**
  * Null setpoint fed after the end [ms]: longer than the supervisor's 2 s
- * is-flying hysteresis, so it has moved to "landed" before the feed stops
- * and its 2 s commander watchdog cannot lock the vehicle.
+ * is-flying hysteresis (supervisor.c:56), so it has moved to "landed" before
+ * the feed stops and its 2 s commander watchdog cannot lock the vehicle.
  */
 #define FLIPFLAP_APP_END_HOLD_MS 2500u
+/**
+ * A client whose last setpoint is younger than this is streaming [ms]: the
+ * supervisor's own "setpoint still fresh" bound (COMMANDER_WDT_TIMEOUT_STABILIZE,
+ * supervisor.c:58); an older one is already treated as lost by the firmware.
+ */
+#define FLIPFLAP_APP_CLIENT_RECENT_MS 500u
+/**
+ * Level attitude setpoint fed before the START [ms]. The stock PID resets its
+ * attitude and rate integrators when the setpoint's modes change
+ * (controller_pid.c:66-83); from a high-level, flow-deck or lighthouse hover
+ * (position modes) that change happens here, level in hover, and the rate
+ * integrators rebuild the trim before the approach. 300 ms is 150 periods of
+ * the 500 Hz attitude loop; it is a choice, not a measured settling time.
+ */
+#define FLIPFLAP_APP_PREFEED_MS 300u
+/** A missed wall is flown level at hover thrust for this long before the hand-back [ms]. */
+#define FLIPFLAP_APP_LEVEL_HOLD_MS 1000u
 
 typedef enum {
   FLIPFLAP_APP_IDLE = 0,     /* ordinary flight; waiting for go */
-  FLIPFLAP_APP_RUNNING = 1,  /* maneuver: approach setpoint fed every tick */
+  FLIPFLAP_APP_RUNNING = 1,  /* maneuver: approach setpoint, then the null setpoint, fed every tick */
   FLIPFLAP_APP_ENDING = 2,   /* motors off: null setpoint fed for the end hold */
+  FLIPFLAP_APP_PREFEED = 3,  /* level attitude setpoint fed before the START */
+  FLIPFLAP_APP_LEVEL = 4,    /* missed wall: level at hover thrust, then handed back */
 } flipflapAppState_t;
 
+/** Why the latest maneuver ended; names in names.APP_END_REASONS (same order). */
 typedef enum {
   FLIPFLAP_END_NONE = 0,
   FLIPFLAP_END_PERCHED = 1,     /* the core reports perched */
@@ -53,7 +84,26 @@ typedef enum {
   FLIPFLAP_END_TIMEOUT = 4,     /* the app's own maneuver timeout */
   FLIPFLAP_END_CONTROLLER = 5,  /* the controller did not take the start, lost it, or stopped ticking */
   FLIPFLAP_END_CLIENT = 6,      /* a setpoint from the client (or an external receiver) */
+  FLIPFLAP_END_HIGHLEVEL = 7,   /* a high-level command (the planner left DISABLED) */
+  FLIPFLAP_END_MISSED = 8,      /* no wall within the approach: flown level, then handed back */
+  FLIPFLAP_END_FREE_FALL = 9,   /* the vehicle let go of the wall in flip or flap */
+  FLIPFLAP_END_SUPERVISOR = 10, /* the supervisor stopped allowing flight (landed -> reset, crash, lock) */
+  FLIPFLAP_END_COUNT = 11,
 } flipflapEnd_t;
+
+/** Why a go was refused; names in names.APP_REFUSALS (same order). */
+typedef enum {
+  FLIPFLAP_REFUSED_NONE = 0,
+  FLIPFLAP_REFUSED_PARAMS = 1,       /* no valid params */
+  FLIPFLAP_REFUSED_PLATFORM = 2,     /* not a cf2 (a Crazyflie 2.1 Brushless idles its motors) */
+  FLIPFLAP_REFUSED_CONTROLLER = 3,   /* stabilizer.controller is not this app's */
+  FLIPFLAP_REFUSED_NOT_FLYING = 4,   /* the supervisor does not say airborne (and no bench mode) */
+  FLIPFLAP_REFUSED_CLIENT = 5,       /* a client is streaming setpoints */
+  FLIPFLAP_REFUSED_MOTOR_POWER = 6,  /* motorPowerSet.enable overrides the motors */
+  FLIPFLAP_REFUSED_PREVIOUS = 7,     /* the previous maneuver has not been handed back */
+  FLIPFLAP_REFUSED_FIRMWARE = 8,     /* a firmware param the app needs was not found */
+  FLIPFLAP_REFUSED_COUNT = 9,
+} flipflapRefused_t;
 
 /** Look up param ids (once) and reset the maneuver state. */
 void flipflapAppInit(void);
@@ -65,5 +115,12 @@ flipflapAppState_t flipflapAppState(void);
 
 /** Why the latest maneuver ended (FLIPFLAP_END_NONE before the first). */
 flipflapEnd_t flipflapAppLastEnd(void);
+
+/** Why the latest go was refused (FLIPFLAP_REFUSED_NONE if it was not). */
+flipflapRefused_t flipflapAppLastRefusal(void);
+
+/** Short names of the end reasons and refusals, as names.py spells them ("" if out of range). */
+const char *flipflapAppEndName(int reason);
+const char *flipflapAppRefusalName(int reason);
 
 #endif /* FLIPFLAP_APP_H */

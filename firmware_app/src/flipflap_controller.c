@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap controller: binds the portable core to the stabilizer loop.
  */
@@ -11,11 +12,12 @@
 #include "controller_pid.h"
 #include "supervisor.h"
 #include "log.h"
-#include "eventtrigger.h"
 #include "usec_time.h"
-
-#define DEBUG_MODULE "FLIPFLAP"
-#include "debug.h"
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wabsolute-value"  // the firmware's math3d.h, see flipflap_app.c
+#include "planner.h"
+#include "crtp_commander_high_level.h"
+#pragma GCC diagnostic pop
 
 #include "ff_adapter.h"
 #include "flipflap_app.h"
@@ -24,11 +26,29 @@
 #include "flipflap_motors.h"
 #include "flipflap_params.h"
 
-/* Decoded by the host tools: one record per phase change, stamped in us by the uSD deck. */
-EVENTTRIGGER(flipflapPhase, uint8, phase, uint32, tick)
-
 #define FLIPFLAP_RAD_TO_DEG 57.29577951f
 #define FLIPFLAP_Q16_TO_UNIT (1.0f / 65536.0f)
+
+/*
+ * Free fall in flip or flap: the vehicle let go of the wall. Every axis of a
+ * falling body's accelerometer reads about 0 g (the supervisor's own free-fall
+ * test is each axis under 0.1 g, supervisor.c:312,330); hanging on the leg or
+ * swinging on it reads about 1 g or more. 0.3 g leaves room for the spin of a
+ * tumbling fall (0.3 g at the IMU's ~1 cm from the CoM is 17 rad/s) and the
+ * filters' lag; 30 ms of it (3 of the core's ticks) is not a bounce.
+ */
+#define FLIPFLAP_FREE_FALL_G 0.3f
+#define FLIPFLAP_FREE_FALL_MS 30u
+
+/*
+ * The thrust command of ordinary flight, averaged before a START, is the hover
+ * command the approach-timeout level hold flies: measured on this vehicle and
+ * battery rather than assumed. 1/256 per 1 ms sample: a 0.26 s time constant,
+ * many attitude-loop periods, short against a battery's sag.
+ */
+#define FLIPFLAP_HOVER_MEAN_GAIN (1.0f / 256.0f)
+/* The mean is used once it has seen four time constants of flight (98 % settled). */
+#define FLIPFLAP_HOVER_MEAN_MIN_SAMPLES 1024u
 
 static ffCore_t core;
 static ffOutput_t held;      // the core's command, held between 100 Hz ticks
@@ -38,6 +58,11 @@ static uint8_t lastPhase;    // phase of the previous tick, for the phase events
 static bool stopLatched;     // a refusal was seen during a maneuver: stop at the next tick
 static bool lost;            // (re)initialised while a maneuver ran: motors off until RESET
 static bool startLost;       // (re)initialised with a START pending: that START is lost when taken
+static bool handedBack;      // the maneuver ended by handing the motors to the commander's setpoint
+static uint8_t cause;        // flipflapCause_t latched with stopLatched or handedBack
+static uint32_t freeFallMs;  // ms of consecutive free-fall samples in flip or flap
+static float hoverMean;      // thrust command 0..65535, mean of ordinary flight (no maneuver)
+static uint32_t hoverSamples; // samples in hoverMean, saturating
 static bool haveTick;        // tick/lastStep/lastUs hold the previous 100 Hz tick
 static uint32_t tick;        // 100 Hz ticks, counted from the step counter's differences (wraps mod 2^32)
 static stabilizerStep_t lastStep;
@@ -45,6 +70,7 @@ static uint64_t lastUs;      // usecTimestamp() of the previous 100 Hz tick
 // Kept off the stabilizer task's stack: the START's config and the approach setpoint.
 static ffConfig_t startConfig;
 static setpoint_t attitudeSetpoint;
+static setpoint_t nullSetpoint;
 
 // Log mirrors, written at 100 Hz from held.
 static uint8_t logPhase;
@@ -62,13 +88,13 @@ static void flipflapControllerInitCore(void)
 {
   ffParams_t params;
   ffConfig_t config;
-  ffAdapterParamsDefault(&params);
+  flipflapParamsDefault(&params);
   int err = ffAdapterConfigFromParams(&params, &config);
   if (err == FF_OK) {
     err = ffCoreInit(&core, &config);
   }
   if (err != FF_OK) {
-    DEBUG_PRINT("default config refused: %s\n", ffErrorName(err));
+    atomic_fetch_or(&flipflapHandoffShared()->notes, FLIPFLAP_NOTE_DEFAULTS_REFUSED);
   }
 }
 
@@ -86,20 +112,50 @@ static void flipflapControllerUpdateLogs(void)
   logImpactTick = held.impactTick;
 }
 
-static void flipflapControllerTriggerPhase(uint32_t tick)
+/* The app task fires the uSD event: eventTrigger can block on the deck's mutex (usddeck.c). */
+static void flipflapControllerQueuePhase(uint32_t tick)
 {
   if (held.phase == lastPhase) {
     return;
   }
   lastPhase = held.phase;
-  eventTrigger_flipflapPhase_payload.phase = held.phase;
-  eventTrigger_flipflapPhase_payload.tick = tick;
-  eventTrigger(&eventTrigger_flipflapPhase);
+  (void)flipflapHandoffPushPhase(flipflapHandoffShared(), held.phase, tick);
 }
 
 static bool flipflapControllerIsTerminal(uint8_t phase)
 {
   return (phase == FF_PHASE_PERCHED) || (phase == FF_PHASE_ABORT);
+}
+
+/* A missed wall: the core's approach timeout, flown level at hover thrust until the app hands it back. */
+static bool flipflapControllerIsLevelHold(void)
+{
+  return (held.phase == FF_PHASE_ABORT) && (held.abortReason == FF_ABORT_APPROACH_TIMEOUT);
+}
+
+/* The phases in which the motors fly the commander's kind of setpoint, so handing back drops nothing. */
+static bool flipflapControllerCanHandBack(void)
+{
+  return (held.phase == FF_PHASE_APPROACH) || flipflapControllerIsLevelHold();
+}
+
+static void flipflapControllerLatchStop(uint8_t why)
+{
+  if (!stopLatched && !handedBack) {
+    cause = why;
+  }
+  stopLatched = true;
+}
+
+uint16_t flipflapControllerHoverThrust(void)
+{
+  const unsigned int measured = atomic_load(&flipflapHandoffShared()->hoverThrust);
+  if (measured > 0u) {
+    return (uint16_t)measured;
+  }
+  // No ordinary flight seen (a bench start): the paper's 42 g vehicle's weight
+  // (0.042 kg x 9.81 m/s^2) through Foerster's raw-PWM map.
+  return ffAdapterThrustCommandFromN(FLIPFLAP_HOVER_WEIGHT_N);
 }
 
 /** One 100 Hz tick: requests, safety stop, sensor sample -> core -> held. */
@@ -117,6 +173,9 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
       active = true;
       lost = startLost;
       stopLatched = startLost;
+      cause = startLost ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE;
+      handedBack = false;
+      freeFallMs = 0;
       startLost = false;
       cmd = FF_CMD_START;
       break;
@@ -129,6 +188,8 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
       stopLatched = false;
       lost = false;
       startLost = false;
+      handedBack = false;
+      cause = FLIPFLAP_CAUSE_NONE;
       break;
     default:
       break;
@@ -136,7 +197,7 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
 
   // A stop seen at any 1 kHz call since the last tick reaches the core now
   // (one tick after a START, so the core is out of idle to be stopped).
-  if (active && stopLatched && cmd != FF_CMD_START && !flipflapControllerIsTerminal(held.phase)) {
+  if (active && (stopLatched || handedBack) && cmd != FF_CMD_START && !flipflapControllerIsTerminal(held.phase)) {
     cmd = FF_CMD_STOP;
   }
 
@@ -176,16 +237,28 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
     ffCoreStep(&core, &in, &held);
   }
 
-  beat = (uint16_t)((beat + 1u) & 0x7fffu);
+  beat = (uint16_t)((beat + 1u) % FLIPFLAP_BEAT_WRAP);
   const flipflapStatus_t status = {
     .phase = held.phase,
     .abortReason = held.abortReason,
     .active = active,
+    .handedBack = handedBack,
+    .cause = cause,
     .beat = beat,
   };
   flipflapHandoffPublish(flipflapHandoffShared(), &status);
+  if (!active && hoverSamples >= FLIPFLAP_HOVER_MEAN_MIN_SAMPLES) {
+    atomic_store(&flipflapHandoffShared()->hoverThrust, (unsigned int)(hoverMean + 0.5f));
+  }
+  // Past the approach nothing in the commander may fly: a controller switched
+  // to now (stabilizer.controller) would fly whatever is there. The app feeds
+  // the same from its next tick; this closes the gap to it. A client's or the
+  // planner's setpoint outranks or replaces it (commander.c:81).
+  if (active && !handedBack && !flipflapControllerCanHandBack() && held.phase != FF_PHASE_IDLE) {
+    commanderSetSetpoint(&nullSetpoint, FLIPFLAP_COMMANDER_PRIORITY);
+  }
   flipflapControllerUpdateLogs();
-  flipflapControllerTriggerPhase(tick);
+  flipflapControllerQueuePhase(tick);
 }
 
 void controllerOutOfTreeInit(void)
@@ -208,10 +281,16 @@ void controllerOutOfTreeInit(void)
     flipflapHandoffInit(flipflapHandoffShared());
   }
   memset(&held, 0, sizeof(held));
+  flipflapSetpointNull(&nullSetpoint);
   active = wasActive;
   stopLatched = wasActive;
   lost = wasActive;
   startLost = startPending;
+  handedBack = false;
+  cause = wasActive ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE;
+  freeFallMs = 0;
+  hoverMean = 0.0f;
+  hoverSamples = 0u;
   haveTick = false;
   beat = 0;
   lastPhase = FF_PHASE_IDLE;
@@ -219,7 +298,7 @@ void controllerOutOfTreeInit(void)
   if (wasActive) {
     held.phase = FF_PHASE_ABORT;
     held.abortReason = FF_ABORT_STOP;
-    DEBUG_PRINT("controller re-initialised during a maneuver: motors off\n");
+    atomic_fetch_or(&flipflapHandoffShared()->notes, FLIPFLAP_NOTE_REINIT);
   }
 }
 
@@ -228,35 +307,86 @@ bool controllerOutOfTreeTest(void)
   return controllerPidTest();
 }
 
+/* Free fall: every sample of flip or flap under FLIPFLAP_FREE_FALL_G for FLIPFLAP_FREE_FALL_MS. */
+static bool flipflapControllerFreeFall(const sensorData_t *sensors)
+{
+  const bool inFlight = active && ((held.phase == FF_PHASE_FLIP) || (held.phase == FF_PHASE_FLAP));
+  const float ax = sensors->acc.axis[0];
+  const float ay = sensors->acc.axis[1];
+  const float az = sensors->acc.axis[2];
+  const float limit = FLIPFLAP_FREE_FALL_G * FLIPFLAP_FREE_FALL_G;
+  if (inFlight && (ax * ax + ay * ay + az * az < limit)) {
+    freeFallMs++;
+  } else {
+    freeFallMs = 0;
+  }
+  return freeFallMs >= FLIPFLAP_FREE_FALL_MS;
+}
+
 void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
                          const sensorData_t *sensors, const state_t *state,
                          const stabilizerStep_t stabilizerStep)
 {
-  const bool refused = flipflapSetpointIsNull(setpoint) || !supervisorCanFly();
-  // The app feeds the commander at the high-level commander's priority, below
-  // the client's: any setpoint from the client (or an external receiver)
-  // raises the commander's priority and stays there, refusing the app's
-  // later writes, so no client packet is overwritten before this call sees it.
+  // ---- 1 kHz: every stabilizer sample, before the 100 Hz tick ----
+  const bool supervisorRefuses = !supervisorCanFly();
+  // In the approach (and its level hold) the app feeds the setpoint flown, so
+  // a null one is a refusal (the supervisor's override, a stop packet); past
+  // it the app feeds the null setpoint on purpose (harmless to any other
+  // controller) and only the supervisor refuses.
+  const bool nullRefuses = flipflapSetpointIsNull(setpoint) && (!active || flipflapControllerCanHandBack());
+  const bool refused = supervisorRefuses || nullRefuses;
+  // The app feeds at the planner's priority, below a client's: a client's
+  // setpoint raises the active priority and stays (commander.c:81).
   const bool clientSetpoint = commanderGetActivePriority() > FLIPFLAP_COMMANDER_PRIORITY;
-  if (active && (refused || clientSetpoint)) {
-    stopLatched = true;
+  // The app disables the planner for the maneuver; any high-level command
+  // (land, go_to, spiral, start_trajectory, stop) moves it out of DISABLED.
+  const bool highLevel = crtpCommanderHighLevelGetPlannerState() != TRAJECTORY_STATE_DISABLED;
+  if (active && !handedBack && !stopLatched) {
+    if ((clientSetpoint || highLevel) && flipflapControllerCanHandBack() && !supervisorRefuses) {
+      // Hand over at once, in this very sample: the commander's setpoint is
+      // the client's or the planner's, flown like any other; the core is
+      // stopped at its next tick.
+      handedBack = true;
+      cause = clientSetpoint ? FLIPFLAP_CAUSE_CLIENT : FLIPFLAP_CAUSE_HIGHLEVEL;
+    } else if (supervisorRefuses) {
+      flipflapControllerLatchStop(FLIPFLAP_CAUSE_SUPERVISOR);
+    } else if (clientSetpoint) {
+      flipflapControllerLatchStop(FLIPFLAP_CAUSE_CLIENT);
+    } else if (highLevel) {
+      flipflapControllerLatchStop(FLIPFLAP_CAUSE_HIGHLEVEL);
+    } else if (nullRefuses) {
+      flipflapControllerLatchStop(FLIPFLAP_CAUSE_SETPOINT);
+    }
   }
+  if (flipflapControllerFreeFall(sensors) && !stopLatched) {
+    flipflapControllerLatchStop(FLIPFLAP_CAUSE_FREE_FALL);
+  }
+  // ---- per-sample hook: the 1 kHz cut watch of the core goes here ----
 
   if (RATE_DO_EXECUTE(RATE_100_HZ, stabilizerStep)) {
     flipflapControllerTick(sensors, state, stabilizerStep);
   }
 
-  if (!active) {
-    // No maneuver: fly the commander's setpoint as the stock firmware would.
+  if (!active || handedBack) {
+    // No maneuver, or handed back: fly the commander's setpoint as the stock
+    // firmware would.
     controllerPid(control, setpoint, sensors, state, stabilizerStep);
     if (refused) {
       flipflapControlOff(control);
+    } else if (!active && supervisorIsFlying() && control->controlMode == controlModeLegacy) {
+      hoverMean = (hoverSamples == 0u) ? control->thrust
+                                       : hoverMean + (control->thrust - hoverMean) * FLIPFLAP_HOVER_MEAN_GAIN;
+      hoverSamples = (hoverSamples < UINT32_MAX) ? hoverSamples + 1u : hoverSamples;
     }
     return;
   }
 
   float forces[STABILIZER_NR_OF_MOTORS];
   flipflapDrive_t drive = flipflapMotorsFromOutput(&held, forces);
+  if (flipflapControllerIsLevelHold()) {
+    // A missed wall ends level and powered, never motors off in the air.
+    drive = FLIPFLAP_DRIVE_LEVEL;
+  }
   if (refused || stopLatched) {
     drive = FLIPFLAP_DRIVE_OFF;
   }
@@ -264,6 +394,10 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
     case FLIPFLAP_DRIVE_ATTITUDE:
       flipflapSetpointAttitude(&attitudeSetpoint, (float)held.setpointPitchQ16 * FLIPFLAP_Q16_TO_UNIT,
                                (float)held.setpointThrust);
+      controllerPid(control, &attitudeSetpoint, sensors, state, stabilizerStep);
+      break;
+    case FLIPFLAP_DRIVE_LEVEL:
+      flipflapSetpointAttitude(&attitudeSetpoint, 0.0f, (float)flipflapControllerHoverThrust());
       controllerPid(control, &attitudeSetpoint, sensors, state, stabilizerStep);
       break;
     case FLIPFLAP_DRIVE_FORCE:
@@ -298,13 +432,13 @@ LOG_ADD(LOG_FLOAT, theta, &logTheta)
 LOG_ADD(LOG_FLOAT, thetaRate, &logThetaRate)
 /** @brief Tracked pitch, nose up positive, not folded at 90 deg [deg] */
 LOG_ADD(LOG_FLOAT, pitch, &logPitch)
-/** @brief Rear-pair thrust command, fraction of full thrust [0..1] */
+/** @brief Rear-pair motor command, PWM ratio of full (raw PWM: battery compensation off) [0..1] */
 LOG_ADD(LOG_FLOAT, flapThrust, &logFlapThrust)
 /** @brief Impact detector signal [g] */
 LOG_ADD(LOG_FLOAT, detect, &logDetect)
-/** @brief PD proportional term -kp*(thetaRef - theta) [N] */
+/** @brief PD proportional term -kp*(thetaRef - theta), the paper's N, not rotor force [N] */
 LOG_ADD(LOG_FLOAT, pTerm, &logPTerm)
-/** @brief PD derivative term kd*d(theta)/dt [N] */
+/** @brief PD derivative term kd*d(theta)/dt, the paper's N, not rotor force [N] */
 LOG_ADD(LOG_FLOAT, dTerm, &logDTerm)
 /** @brief 100 Hz tick of the detected impact, 0 if none [tick] */
 LOG_ADD(LOG_UINT32, impactTick, &logImpactTick)

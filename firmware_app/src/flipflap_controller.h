@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap controller: the out-of-tree controller hook (CONFIG_CONTROLLER_OOT).
  *
@@ -16,5 +17,15 @@
 
 /** The core's output of the latest 100 Hz tick (for tests and the app). */
 const ffOutput_t *flipflapControllerOutput(void);
+
+/** The paper's vehicle's weight [N]: 42 g (the paper, with legs) x 9.81 m/s^2. */
+#define FLIPFLAP_HOVER_WEIGHT_N 0.412f
+
+/**
+ * The hover thrust command (0..65535) the level hold flies: the mean command
+ * of ordinary flight before the START, or, with none seen, the paper's
+ * vehicle's weight through Foerster's map (ffAdapterThrustCommandFromN).
+ */
+uint16_t flipflapControllerHoverThrust(void);
 
 #endif /* FLIPFLAP_CONTROLLER_H */

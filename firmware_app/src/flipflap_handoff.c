@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap handoff: single-producer single-consumer request slot plus a
  * status word. Both tasks run on one core; the C11 acquire/release pairs
@@ -11,8 +12,14 @@
 static flipflapHandoff_t shared;
 
 #define STATUS_ACTIVE_BIT (1u << 16)
-#define STATUS_BEAT_SHIFT 17
-#define STATUS_BEAT_MASK 0x7fffu
+#define STATUS_HANDBACK_BIT (1u << 17)
+#define STATUS_CAUSE_SHIFT 18
+#define STATUS_CAUSE_MASK 0x7u
+#define STATUS_BEAT_SHIFT 21
+#define STATUS_BEAT_MASK (FLIPFLAP_BEAT_WRAP - 1u)
+
+_Static_assert(FLIPFLAP_CAUSE_COUNT <= STATUS_CAUSE_MASK + 1u, "cause must fit its 3 bits");
+_Static_assert(STATUS_BEAT_SHIFT + 11 <= 32, "beat must fit the word");
 
 flipflapHandoff_t *flipflapHandoffShared(void)
 {
@@ -26,6 +33,10 @@ void flipflapHandoffInit(flipflapHandoff_t *handoff)
   atomic_init(&handoff->status, 0u);
   handoff->request = FLIPFLAP_REQUEST_NONE;
   memset(&handoff->config, 0, sizeof(handoff->config));
+  atomic_init(&handoff->hoverThrust, 0u);
+  atomic_init(&handoff->notes, 0u);
+  atomic_init(&handoff->phaseHead, 0u);
+  atomic_init(&handoff->phaseTail, 0u);
 }
 
 bool flipflapHandoffIsPending(const flipflapHandoff_t *handoff)
@@ -80,6 +91,10 @@ void flipflapHandoffPublish(flipflapHandoff_t *handoff, const flipflapStatus_t *
   if (status->active) {
     word |= STATUS_ACTIVE_BIT;
   }
+  if (status->handedBack) {
+    word |= STATUS_HANDBACK_BIT;
+  }
+  word |= ((unsigned int)status->cause & STATUS_CAUSE_MASK) << STATUS_CAUSE_SHIFT;
   word |= ((unsigned int)status->beat & STATUS_BEAT_MASK) << STATUS_BEAT_SHIFT;
   atomic_store_explicit(&handoff->status, word, memory_order_release);
 }
@@ -91,5 +106,33 @@ void flipflapHandoffStatus(const flipflapHandoff_t *handoff, flipflapStatus_t *s
   status->phase = (uint8_t)(word & 0xffu);
   status->abortReason = (uint8_t)((word >> 8) & 0xffu);
   status->active = (word & STATUS_ACTIVE_BIT) != 0u;
+  status->handedBack = (word & STATUS_HANDBACK_BIT) != 0u;
+  status->cause = (uint8_t)((word >> STATUS_CAUSE_SHIFT) & STATUS_CAUSE_MASK);
   status->beat = (uint16_t)((word >> STATUS_BEAT_SHIFT) & STATUS_BEAT_MASK);
+}
+
+bool flipflapHandoffPushPhase(flipflapHandoff_t *handoff, uint8_t phase, uint32_t tick)
+{
+  const unsigned int head = atomic_load_explicit(&handoff->phaseHead, memory_order_relaxed);
+  const unsigned int tail = atomic_load_explicit(&handoff->phaseTail, memory_order_acquire);
+  if (head - tail >= FLIPFLAP_PHASE_QUEUE) {
+    return false;
+  }
+  handoff->phaseQueued[head % FLIPFLAP_PHASE_QUEUE] = phase;
+  handoff->tickQueued[head % FLIPFLAP_PHASE_QUEUE] = tick;
+  atomic_store_explicit(&handoff->phaseHead, head + 1u, memory_order_release);
+  return true;
+}
+
+bool flipflapHandoffPopPhase(flipflapHandoff_t *handoff, uint8_t *phase, uint32_t *tick)
+{
+  const unsigned int tail = atomic_load_explicit(&handoff->phaseTail, memory_order_relaxed);
+  const unsigned int head = atomic_load_explicit(&handoff->phaseHead, memory_order_acquire);
+  if (head == tail) {
+    return false;
+  }
+  *phase = handoff->phaseQueued[tail % FLIPFLAP_PHASE_QUEUE];
+  *tick = handoff->tickQueued[tail % FLIPFLAP_PHASE_QUEUE];
+  atomic_store_explicit(&handoff->phaseTail, tail + 1u, memory_order_release);
+  return true;
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap handoff: the lock-free link between the app task (100 Hz, low
  * priority) and the out-of-tree controller (stabilizer task, 1 kHz).
@@ -23,13 +24,37 @@ typedef enum {
   FLIPFLAP_REQUEST_RESET = 3,  /* maneuver over: core back to idle, pass-through flight */
 } flipflapRequest_t;
 
+/** Why the controller stopped a maneuver, or handed it back, on its own. */
+typedef enum {
+  FLIPFLAP_CAUSE_NONE = 0,
+  FLIPFLAP_CAUSE_CLIENT = 1,      /* a client's setpoint outranks the app's */
+  FLIPFLAP_CAUSE_HIGHLEVEL = 2,   /* the planner left DISABLED: a high-level command */
+  FLIPFLAP_CAUSE_FREE_FALL = 3,   /* |acc| below FLIPFLAP_FREE_FALL_G in flip or flap */
+  FLIPFLAP_CAUSE_SUPERVISOR = 4,  /* the supervisor no longer allows flight */
+  FLIPFLAP_CAUSE_SETPOINT = 5,    /* the commander's setpoint went null in the approach */
+  FLIPFLAP_CAUSE_REINIT = 6,      /* the controller was re-initialised during the maneuver */
+  FLIPFLAP_CAUSE_COUNT = 7,
+} flipflapCause_t;
+
 /** What the controller publishes after each 100 Hz tick, as one word. */
 typedef struct {
   uint8_t phase;        /* ffPhase_t */
   uint8_t abortReason;  /* ffAbort_t */
   bool active;          /* a maneuver owns the motors (START taken, no RESET yet) */
-  uint16_t beat;        /* 100 Hz ticks stepped, wraps at 32768 */
+  bool handedBack;      /* the controller flies the commander's setpoint again (no motor drop) */
+  uint8_t cause;        /* flipflapCause_t of a stop or hand-back the controller latched */
+  uint16_t beat;        /* 100 Hz ticks stepped, wraps at FLIPFLAP_BEAT_WRAP */
 } flipflapStatus_t;
+
+/** The status beat counts modulo this (it only has to change tick to tick). */
+#define FLIPFLAP_BEAT_WRAP 2048u
+
+/** Phase changes queued by the controller for the app task's uSD event. */
+#define FLIPFLAP_PHASE_QUEUE 8u
+
+/** Console notes the controller leaves for the app task (never printed at 1 kHz). */
+#define FLIPFLAP_NOTE_REINIT 0x1u           /* re-initialised during a maneuver: motors off */
+#define FLIPFLAP_NOTE_DEFAULTS_REFUSED 0x2u /* the core refused its default config */
 
 typedef struct {
   atomic_uint postSeq;    /* app: incremented after request and config are written */
@@ -37,6 +62,12 @@ typedef struct {
   atomic_uint status;     /* controller: packed flipflapStatus_t */
   uint8_t request;        /* flipflapRequest_t, owned by the app while postSeq == takeSeq */
   ffConfig_t config;      /* for START, same ownership as request */
+  atomic_uint hoverThrust;  /* controller: mean thrust command (0..65535) of ordinary flight before START */
+  atomic_uint notes;        /* controller sets FLIPFLAP_NOTE_* bits, the app clears them */
+  atomic_uint phaseHead;    /* controller: phase changes pushed */
+  atomic_uint phaseTail;    /* app: phase changes popped */
+  uint8_t phaseQueued[FLIPFLAP_PHASE_QUEUE];   /* ffPhase_t */
+  uint32_t tickQueued[FLIPFLAP_PHASE_QUEUE];   /* the core's 100 Hz tick of each change */
 } flipflapHandoff_t;
 
 /** The one link between the app task and the controller. */
@@ -71,5 +102,11 @@ void flipflapHandoffPublish(flipflapHandoff_t *handoff, const flipflapStatus_t *
 
 /** App side: read the latest published status. */
 void flipflapHandoffStatus(const flipflapHandoff_t *handoff, flipflapStatus_t *status);
+
+/** Controller side: queue a phase change; false (dropped) when the app has FLIPFLAP_PHASE_QUEUE unread. */
+bool flipflapHandoffPushPhase(flipflapHandoff_t *handoff, uint8_t phase, uint32_t tick);
+
+/** App side: the oldest queued phase change; false when none. */
+bool flipflapHandoffPopPhase(flipflapHandoff_t *handoff, uint8_t *phase, uint32_t *tick);
 
 #endif /* FLIPFLAP_HANDOFF_H */

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap motors: phase-to-motor mapping and setpoint builders.
  */

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap motors: what the controller does with the core's output, as pure
  * functions of it (no state, no firmware calls), so CI checks the mapping.
@@ -18,6 +19,7 @@ typedef enum {
   FLIPFLAP_DRIVE_OFF = 0,       /* every motor off (force mode, all 0) */
   FLIPFLAP_DRIVE_ATTITUDE = 1,  /* the stock PID flies flipflapSetpointAttitude() */
   FLIPFLAP_DRIVE_FORCE = 2,     /* per-motor normalized forces */
+  FLIPFLAP_DRIVE_LEVEL = 3,     /* the stock PID flies level at hover thrust (the controller's missed-wall hold) */
 } flipflapDrive_t;
 
 /** Motors a phase may drive in force mode, bit i = normalizedForces[i]. */

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap params: shadow, validation, refusal.
  */
@@ -6,18 +7,30 @@
 #include <string.h>
 
 #include "param.h"
+#include "platform.h"
 
 #define DEBUG_MODULE "FLIPFLAP"
 #include "debug.h"
 
 #include "flipflap_params.h"
 
+/*
+ * The app's default approach: at most 1.5 s, not the core's 4 s (the sim's
+ * long runs keep that). At the default 30 deg the approach accelerates at up to
+ * g tan 30 deg = 5.7 m/s^2: the paper's 2.4 m to the vertical wall take
+ * sqrt(2 x 2.4 / 5.7) = 0.92 s without drag, so 1.5 s leaves room for drag and
+ * a slow start while a missed wall ends after at most 1.5 s, not many metres on.
+ */
+#define FLIPFLAP_PARAMS_APPROACH_DEFAULT_S 1.5f
+
 static ffParams_t shadow;           // written by the param system
 static uint8_t go;                  // flipflap.go
+static uint8_t bench;               // flipflap.bench
 static ffParams_t valid;            // last valid set
 static ffConfig_t validConfig;
 static bool validOk;               // a set has passed the check
 static atomic_bool dirty;
+static atomic_bool benchChanged;
 static bool isInit;
 static paramVarId_t goId;
 
@@ -113,13 +126,47 @@ static void flipflapParamsChanged(void)
   atomic_store(&dirty, true);
 }
 
+static void flipflapParamsBenchChanged(void)
+{
+  atomic_store(&benchChanged, true);
+}
+
+uint8_t flipflapParamsSensor(void)
+{
+  // The cf2 image carries both drivers and picks one at boot from the board
+  // (platform_cf2.c:36-55, sensors.c:156); the enum's members exist only for
+  // the drivers compiled in (platform.h:37-55).
+  const SensorImplementation_t implementation = platformConfigGetSensorImplementation();
+#ifdef CONFIG_SENSORS_BMI088_BMP3XX
+  if (implementation == SensorImplementation_bmi088_bmp3xx) {
+    return FF_SENSOR_BMI088;
+  }
+#endif
+#ifdef CONFIG_SENSORS_BMI088_SPI
+  if (implementation == SensorImplementation_bmi088_spi_bmp3xx) {
+    return FF_SENSOR_BMI088;
+  }
+#endif
+  (void)implementation;
+  return FF_SENSOR_MPU9250;
+}
+
+void flipflapParamsDefault(ffParams_t *params)
+{
+  ffAdapterParamsDefault(params);
+  params->sensor = flipflapParamsSensor();
+  params->approachDuration_s = FLIPFLAP_PARAMS_APPROACH_DEFAULT_S;
+}
+
 void flipflapParamsInit(void)
 {
   if (isInit) {
     return;
   }
-  ffAdapterParamsDefault(&shadow);
+  flipflapParamsDefault(&shadow);
   go = 0;
+  bench = 0;
+  atomic_init(&benchChanged, false);
   memset(&valid, 0, sizeof(valid));
   memset(&validConfig, 0, sizeof(validConfig));
   validOk = false;
@@ -193,6 +240,16 @@ const ffConfig_t *flipflapParamsConfig(void)
   return validOk ? &validConfig : NULL;
 }
 
+uint8_t flipflapParamsBench(void)
+{
+  return *(volatile const uint8_t *)&bench;
+}
+
+bool flipflapParamsTakeBenchChanged(void)
+{
+  return atomic_exchange(&benchChanged, false);
+}
+
 uint8_t flipflapParamsGo(void)
 {
   return *(volatile const uint8_t *)&go;
@@ -216,7 +273,7 @@ PARAM_GROUP_START(flipflap)
 PARAM_ADD_WITH_CALLBACK(PARAM_UINT8, strategy, &shadow.strategy, &flipflapParamsChanged)
 /** @brief Nose-down approach pitch [deg] */
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, pitch, &shadow.approachPitch_deg, &flipflapParamsChanged)
-/** @brief Approach total thrust, flown as raw PWM by Foerster's map (battery compensation off) [N] */
+/** @brief Approach total thrust, converted to raw PWM by Foerster's CF2.0 map (battery compensation off) [N] */
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, thrust, &shadow.approachThrust_N, &flipflapParamsChanged)
 /** @brief Longest approach before an abort [s] */
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, duration, &shadow.approachDuration_s, &flipflapParamsChanged)
@@ -254,4 +311,6 @@ PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, clipTime, &shadow.clipTime_s, &flipflapPara
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, flapArmRate, &shadow.flapArmRate_dps, &flipflapParamsChanged)
 /** @brief Write 1 to start a maneuver, 0 to stop it; back to 0 at the end [0/1] */
 PARAM_ADD(PARAM_UINT8, go, &go)
+/** @brief 1: propellers-off bench mode, go accepted on the ground (console says so) [0/1] */
+PARAM_ADD_WITH_CALLBACK(PARAM_UINT8, bench, &bench, &flipflapParamsBenchChanged)
 PARAM_GROUP_STOP(flipflap)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /**
  * flipflap params: the `flipflap` param group (host_tools/names.py
  * APP_PARAMS). The param system writes a shadow ffParams_t; each write marks
@@ -13,7 +14,13 @@
 
 #include "ff_adapter.h"
 
-/** Load the defaults (ffAdapterParamsDefault) once; safe to call again. */
+/** The IMU the firmware picked at boot: FF_SENSOR_MPU9250 (CF2.0) or FF_SENSOR_BMI088 (CF2.1). */
+uint8_t flipflapParamsSensor(void);
+
+/** The app's defaults: the core's, with the sensor read at run time and a 1.5 s approach. */
+void flipflapParamsDefault(ffParams_t *params);
+
+/** Load the defaults (flipflapParamsDefault) once; safe to call again. */
 void flipflapParamsInit(void);
 
 /** Look up the param ids used for client notifications (once, from the app task). */
@@ -32,6 +39,12 @@ int flipflapParamsCheck(void);
 /** The last valid params and their fixed-point config (app task only); NULL if none passed. */
 const ffParams_t *flipflapParamsValid(void);
 const ffConfig_t *flipflapParamsConfig(void);
+
+/** flipflap.bench as last written [0/1]. */
+uint8_t flipflapParamsBench(void);
+
+/** True once since the last call if flipflap.bench was written. */
+bool flipflapParamsTakeBenchChanged(void);
 
 /** flipflap.go as last written [0/1]. */
 uint8_t flipflapParamsGo(void);

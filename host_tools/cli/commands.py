@@ -37,6 +37,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("model", "host_tools.cli.model", "evaluate the simplified model (zero-ke state)"),
     ("sweep", "host_tools.cli.sweep", "Monte Carlo sweep of the perching envelope"),
     ("tune", "host_tools.cli.tune", "search gains for the highest reliable perch speed"),
+    ("sitl", "host_tools.cli.sitl", "run the app's firmware C at 1 kHz against firmware models on a scenario"),
 )
 
 

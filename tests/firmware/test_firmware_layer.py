@@ -22,7 +22,8 @@ APP_DIR = ROOT / "firmware_app"
 SRC_DIR = APP_DIR / "src"
 CORE_DIR = SRC_DIR / "core"
 HERE = Path(__file__).resolve().parent
-FW_INCLUDE = HERE / "fw_include"
+SITL_DIR = APP_DIR / "sitl"
+FW_INCLUDE = SITL_DIR / "fw_include"
 RUNNER_SRC = HERE / "test_flipflap_app.c"
 
 HOST_CFLAGS = ["-std=c11", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-O1"]
@@ -56,8 +57,8 @@ def compile_runner(out: Path, extra: list[str]) -> subprocess.CompletedProcess[s
     gcc = shutil.which("gcc")
     if gcc is None:
         pytest.skip("gcc not found")
-    cmd = [gcc, *HOST_CFLAGS, *extra, f"-I{FW_INCLUDE}", f"-I{HERE}", f"-I{SRC_DIR}", f"-I{CORE_DIR}",
-           *map(str, app_sources()), *map(str, core_sources()), str(HERE / "fakes.c"), str(RUNNER_SRC),
+    cmd = [gcc, *HOST_CFLAGS, *extra, f"-I{FW_INCLUDE}", f"-I{SITL_DIR}", f"-I{SRC_DIR}", f"-I{CORE_DIR}",
+           *map(str, app_sources()), *map(str, core_sources()), str(SITL_DIR / "fw_models.c"), str(RUNNER_SRC),
            "-lm", "-o", str(out)]
     return subprocess.run(cmd, capture_output=True, text=True)
 
@@ -117,12 +118,12 @@ def declared(runner: Path) -> tuple[dict[str, str], dict[str, str], list[str]]:
 def test_that_the_app_declares_exactly_the_params_of_names_py(runner: Path) -> None:
     params, _, _ = declared(runner)
     ours = {name: ctype for name, ctype in params.items() if name.startswith(names.APP_GROUP + ".")}
-    assert ours == {p.name: p.ctype for p in names.APP_PARAMS}
+    assert ours == {p.name: p.ctype for p in (*names.APP_PARAMS, names.APP_BENCH_PARAM)}
 
 
 def test_that_the_app_declares_exactly_the_logs_of_names_py(runner: Path) -> None:
     _, logs, _ = declared(runner)
-    assert logs == {v.name: v.ctype for v in names.APP_LOGS}
+    assert logs == {v.name: v.ctype for v in (*names.APP_LOGS, *names.APP_TASK_LOGS)}
 
 
 def test_that_every_name_fits_the_firmwares_25_characters(runner: Path) -> None:
@@ -135,8 +136,10 @@ def test_that_the_tumble_check_toggled_is_names_py_one() -> None:
     assert f'paramGetVarId("{group}", "{name}")' in (SRC_DIR / "flipflap_app.c").read_text()
 
 
-def test_that_the_phase_event_is_names_py_one_with_phase_and_tick() -> None:
-    text = (SRC_DIR / "flipflap_controller.c").read_text()
+def test_that_the_phase_event_is_names_py_one_with_phase_and_tick_fired_from_the_app_task() -> None:
+    # The app task fires it: eventTrigger can block on the uSD deck's mutex (usddeck.c).
+    assert "eventTrigger(" not in (SRC_DIR / "flipflap_controller.c").read_text()
+    text = (SRC_DIR / "flipflap_app.c").read_text()
     # The host tools find the event by names.USD_PHASE_EVENT; the C spelling must be that one.
     assert f"EVENTTRIGGER({names.USD_PHASE_EVENT}, uint8, phase, uint32, tick)" in text
 
@@ -158,9 +161,10 @@ def brief_lines() -> list[tuple[str, str, str]]:
 
 
 def test_that_every_param_and_log_has_a_brief_with_its_unit_above_it() -> None:
-    units = {v.name: v.unit for v in (*names.APP_PARAMS, *names.APP_LOGS)}
+    params = (*names.APP_PARAMS, names.APP_BENCH_PARAM)
+    units = {v.name: v.unit for v in (*params, *names.APP_LOGS, *names.APP_TASK_LOGS)}
     entries = brief_lines()
-    assert len(entries) == len(names.APP_PARAMS) + len(names.APP_LOGS)
+    assert len(entries) == len(params) + len(names.APP_LOGS) + len(names.APP_TASK_LOGS)
     for group, name, brief in entries:
         match = re.fullmatch(r"/\*\* @brief .+ \[([^\]]+)\] \*/", brief)
         assert match, f"{group}.{name}: no '/** @brief ... [unit] */' above it: {brief!r}"
@@ -253,9 +257,10 @@ def test_that_app_config_enables_the_app_and_the_out_of_tree_controller() -> Non
 
 def test_that_the_kbuild_compiles_every_binding_source() -> None:
     kbuild = (SRC_DIR / "Kbuild").read_text()
-    listed = set(re.findall(r"^obj-y \+= (\w+)\.o$", kbuild, flags=re.M))
-    assert listed == {p.stem for p in app_sources()}
-    assert "$(wildcard $(src)/core/*.c)" in kbuild
+    listed = set(re.findall(r"^obj-y \+= ([\w/]+)\.o$", kbuild, flags=re.M))
+    # every object named, no wildcard: a source added to the core must be added here too
+    assert listed == {p.stem for p in app_sources()} | {f"core/{p.stem}" for p in core_sources()}
+    assert "wildcard" not in kbuild
     assert (APP_DIR / "Kbuild").read_text().split() == ["obj-y", "+=", "src/"]
     makefile = (APP_DIR / "Makefile").read_text()
     assert "include $(CRAZYFLIE_BASE)/tools/make/oot.mk" in makefile
@@ -310,3 +315,9 @@ def test_that_the_firmware_build_starts_afresh_when_app_config_changed(tmp_path:
     out = build()
     assert "app-config changed since the last build" in out
     assert merged.read_text().count("CONFIG_APP_ENABLE=y") == 1  # started afresh
+
+
+def test_that_the_end_reasons_and_refusals_are_names_py_ones_in_order(runner: Path) -> None:
+    rows = [line.split() for line in run_runner(runner, "--list-names").stdout.splitlines()]
+    assert tuple(row[1] for row in rows if row[0] == "end") == names.APP_END_REASONS
+    assert tuple(row[1] for row in rows if row[0] == "refused") == names.APP_REFUSALS

@@ -15,7 +15,7 @@
 
 #include "commander.h"
 #include "controller.h"
-#include "fakes.h"
+#include "fw_models.h"
 #include "ff_adapter.h"
 #include "flipflap_app.h"
 #include "flipflap_controller.h"
@@ -39,7 +39,21 @@ static int failures;
 
 static void boot(void)
 {
-  fakeReset();
+  static bool booted;
+  if (booted) {
+    /* The layer's statics outlive a reboot inside one process: wind the
+     * previous maneuver down in a healthy world first. */
+    model.controllerSilent = false;
+    model.runMotorHook = NULL;
+    memset(&model.sensors, 0, sizeof(model.sensors));
+    model.sensors.acc.z = 1.0f;
+    model.state.attitude.pitch = 0.0f;
+    modelSupervisorSet(MODEL_SUP_FLYING);
+    (void)modelParamWrite("flipflap", "go", 0);
+    modelRunMs(FLIPFLAP_APP_END_HOLD_MS + FLIPFLAP_APP_LEVEL_HOLD_MS + 3000u);
+  }
+  booted = true;
+  modelReset();
   controllerOutOfTreeInit();
   flipflapAppInit();
 }
@@ -62,7 +76,7 @@ static uint32_t runUntilEnding(uint32_t maxMs)
 {
   uint32_t ms = 0;
   while (flipflapAppState() != FLIPFLAP_APP_ENDING && ms < maxMs) {
-    fakeRunMs(1);
+    modelRunMs(1);
     ms++;
   }
   return ms;
@@ -75,12 +89,12 @@ static uint8_t phase(void)
 
 static double tumble(void)
 {
-  return fakeParamRead("supervisor", "tmblChckEn");
+  return modelParamRead("supervisor", "tmblChckEn");
 }
 
 static double go(void)
 {
-  return fakeParamRead("flipflap", "go");
+  return modelParamRead("flipflap", "go");
 }
 
 /* A client hovering the vehicle with attitude setpoints. */
@@ -91,45 +105,54 @@ static void clientHover(float thrust)
   commanderSetSetpoint(&sp, COMMANDER_PRIORITY_CRTP);
 }
 
-/* go = 1, then run until the approach is flying (start taken). */
+/* After motors off the supervisor says landed: a new maneuver needs a new takeoff. */
+static void takeOffAgain(void)
+{
+  model.planner = MODEL_PLANNER_FLYING;
+  modelSupervisorSet(MODEL_SUP_FLYING);
+  modelRunMs(20);
+}
+
+/* go = 1, then run through the level pre-feed until the approach is flying (start taken). */
 static void startManeuver(void)
 {
-  fake.state.attitude.pitch = -30.0f;
-  CHECK(fakeParamWrite("flipflap", "go", 1));
-  fakeRunMs(30);
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(FLIPFLAP_APP_PREFEED_MS);
+  model.state.attitude.pitch = -30.0f;
+  modelRunMs(30);
 }
 
 /* Approach for armDelay + a margin, then one tick of a wall hit along -x. */
 static void hitTheWall(void)
 {
-  fakeRunMs(600);
-  fake.sensors.acc.x = -4.0f;
-  fakeRunMs(10);
-  fake.sensors.acc.x = 0.0f;
-  fakeRunMs(10); /* the core reports the impact tick itself, then the flip */
+  modelRunMs(600);
+  model.sensors.acc.x = -4.0f;
+  modelRunMs(10);
+  model.sensors.acc.x = 0.0f;
+  modelRunMs(10); /* the core reports the impact tick itself, then the flip */
 }
 
 /* Flip up (theta falling), then swing down (theta rising) to hanging, then still. */
 static void flipThenSwing(void)
 {
-  fake.sensors.gyro.y = 200.0f;   /* theta falling at 3.5 rad/s: arms the flap */
-  fakeRunMs(100);
-  fake.sensors.gyro.y = -400.0f;  /* theta rising: the flap brakes the swing */
-  fakeRunMs(350);
-  fake.sensors.gyro.y = 0.0f;
+  model.sensors.gyro.y = 200.0f;   /* theta falling at 3.5 rad/s: arms the flap */
+  modelRunMs(100);
+  model.sensors.gyro.y = -400.0f;  /* theta rising: the flap brakes the swing */
+  modelRunMs(350);
+  model.sensors.gyro.y = 0.0f;
 }
 
 static int feedGapMaxMs(uint32_t fromMs, uint32_t toMs)
 {
   uint32_t last = fromMs;
   int gap = 0;
-  for (int i = 0; i < fake.feeds; i++) {
-    if (fake.feedMs[i] < fromMs || fake.feedMs[i] > toMs) {
+  for (int i = 0; i < model.feeds; i++) {
+    if (model.feedMs[i] < fromMs || model.feedMs[i] > toMs) {
       continue;
     }
-    const int d = (int)(fake.feedMs[i] - last);
+    const int d = (int)(model.feedMs[i] - last);
     gap = d > gap ? d : gap;
-    last = fake.feedMs[i];
+    last = model.feedMs[i];
   }
   const int tail = (int)(toMs - last);
   return tail > gap ? tail : gap;
@@ -146,7 +169,7 @@ static struct {
 static void watchMotors(void)
 {
   float f[STABILIZER_NR_OF_MOTORS];
-  fakeMotorForces(f);
+  modelMotorForces(f);
   const uint8_t p = phase();
   if (p == FF_PHASE_FLAP) {
     watch.flapCalls++;
@@ -154,7 +177,7 @@ static void watchMotors(void)
     watch.flapRearOn += (f[1] > 0.0f && f[2] > 0.0f);
   } else if (p == FF_PHASE_FLIP || p == FF_PHASE_IMPACT || p == FF_PHASE_PERCHED ||
              p == FF_PHASE_ABORT) {
-    watch.flipCallsMotorsOn += !fakeMotorsOff();
+    watch.flipCallsMotorsOn += !modelMotorsOff();
   }
 }
 
@@ -163,74 +186,75 @@ static void watchMotors(void)
 static void test_that_an_out_of_range_param_is_refused_and_the_last_valid_value_stays(void)
 {
   boot();
-  CHECK(fakeParamWrite("flipflap", "kd", 2.0));
-  fakeRunMs(10);
-  CHECK_NEAR(fakeParamRead("flipflap", "kd"), 2.0, 1e-6);
+  CHECK(modelParamWrite("flipflap", "kd", 2.0));
+  modelRunMs(10);
+  CHECK_NEAR(modelParamRead("flipflap", "kd"), 2.0, 1e-6);
 
-  fakeConsoleClear();
-  CHECK(fakeParamWrite("flipflap", "kd", 500.0));
-  fakeRunMs(10);
-  CHECK_NEAR(fakeParamRead("flipflap", "kd"), 2.0, 1e-6);
-  CHECK(fakeConsoleHas("flipflap.kd"));
-  CHECK(fakeConsoleHas(ffErrorName(FF_ERR_KD)));
-  CHECK(fakeConsoleHas("refused"));
+  modelConsoleClear();
+  CHECK(modelParamWrite("flipflap", "kd", 500.0));
+  modelRunMs(10);
+  CHECK_NEAR(modelParamRead("flipflap", "kd"), 2.0, 1e-6);
+  CHECK(modelConsoleHas("flipflap.kd"));
+  CHECK(modelConsoleHas(ffErrorName(FF_ERR_KD)));
+  CHECK(modelConsoleHas("refused"));
   CHECK_NEAR(flipflapParamsValid()->kd, 2.0, 1e-6);
 }
 
 static void test_that_nan_and_infinite_params_are_refused(void)
 {
   boot();
-  CHECK(fakeParamWrite("flipflap", "kp", NAN));
-  fakeRunMs(10);
-  CHECK_NEAR(fakeParamRead("flipflap", "kp"), defaults().kp, 1e-6);
-  CHECK(fakeParamWrite("flipflap", "pitch", INFINITY));
-  fakeRunMs(10);
-  CHECK_NEAR(fakeParamRead("flipflap", "pitch"), defaults().approachPitch_deg, 1e-6);
-  CHECK(fakeConsoleHas("flipflap.pitch"));
+  CHECK(modelParamWrite("flipflap", "kp", NAN));
+  modelRunMs(10);
+  CHECK_NEAR(modelParamRead("flipflap", "kp"), defaults().kp, 1e-6);
+  CHECK(modelParamWrite("flipflap", "pitch", INFINITY));
+  modelRunMs(10);
+  CHECK_NEAR(modelParamRead("flipflap", "pitch"), defaults().approachPitch_deg, 1e-6);
+  CHECK(modelConsoleHas("flipflap.pitch"));
 }
 
 static void test_that_a_param_refused_by_a_cross_check_is_put_back(void)
 {
   boot();
   /* The detector must arm before the approach times out. */
-  CHECK(fakeParamWrite("flipflap", "armDelay", (double)defaults().approachDuration_s + 1.0));
-  fakeRunMs(10);
-  CHECK_NEAR(fakeParamRead("flipflap", "armDelay"), defaults().armDelay_s, 1e-6);
-  CHECK(fakeConsoleHas("flipflap.armDelay"));
-  CHECK(fakeParamWrite("flipflap", "strategy", 7));
-  fakeRunMs(10);
-  CHECK(fakeParamRead("flipflap", "strategy") == (double)defaults().strategy);
+  CHECK(modelParamWrite("flipflap", "armDelay", (double)defaults().approachDuration_s + 1.0));
+  modelRunMs(10);
+  CHECK_NEAR(modelParamRead("flipflap", "armDelay"), defaults().armDelay_s, 1e-6);
+  CHECK(modelConsoleHas("flipflap.armDelay"));
+  CHECK(modelParamWrite("flipflap", "strategy", 7));
+  modelRunMs(10);
+  CHECK(modelParamRead("flipflap", "strategy") == (double)defaults().strategy);
 }
 
 static void test_that_a_valid_param_change_flies_in_the_next_maneuver(void)
 {
   boot();
-  CHECK(fakeParamWrite("flipflap", "pitch", 20.0));
-  CHECK(fakeParamWrite("flipflap", "thrust", 0.447)); /* N: the paper's 52000 raw by Foerster's map */
-  fakeRunMs(10);
+  CHECK(modelParamWrite("flipflap", "pitch", 20.0));
+  CHECK(modelParamWrite("flipflap", "thrust", 0.447)); /* N: the paper's 52000 raw by Foerster's map */
+  modelRunMs(10);
   startManeuver();
   CHECK(phase() == FF_PHASE_APPROACH);
-  CHECK_NEAR(fake.pidSetpoint.attitude.pitch, -20.0, 1e-3);
-  CHECK_NEAR(fake.pidSetpoint.thrust, (double)ffAdapterThrustCommandFromN(0.447f), 0.5);
-  CHECK_NEAR(fake.pidSetpoint.thrust, 52000.0, 40.0);
-  CHECK(fake.pidSetpoint.mode.roll == modeAbs && fake.pidSetpoint.mode.pitch == modeAbs);
-  CHECK(fake.pidSetpoint.mode.yaw == modeVelocity && fake.pidSetpoint.attitudeRate.yaw == 0.0f);
-  CHECK(fake.pidSetpoint.attitude.roll == 0.0f);
+  CHECK_NEAR(model.pidSetpoint.attitude.pitch, -20.0, 1e-3);
+  CHECK_NEAR(model.pidSetpoint.thrust, (double)ffAdapterThrustCommandFromN(0.447f), 0.5);
+  CHECK_NEAR(model.pidSetpoint.thrust, 52000.0, 40.0);
+  CHECK(model.pidSetpoint.mode.roll == modeAbs && model.pidSetpoint.mode.pitch == modeAbs);
+  CHECK(model.pidSetpoint.mode.yaw == modeVelocity && model.pidSetpoint.attitudeRate.yaw == 0.0f);
+  CHECK(model.pidSetpoint.attitude.roll == 0.0f);
 }
 
 static void test_that_a_param_written_during_a_maneuver_waits_for_the_next_one(void)
 {
   boot();
   startManeuver();
-  CHECK(fakeParamWrite("flipflap", "pitch", 10.0));
-  fakeRunMs(30);
-  CHECK_NEAR(fake.pidSetpoint.attitude.pitch, -defaults().approachPitch_deg, 1e-3);
-  CHECK(fakeParamWrite("flipflap", "go", 0));
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 50u);
+  CHECK(modelParamWrite("flipflap", "pitch", 10.0));
+  modelRunMs(30);
+  CHECK_NEAR(model.pidSetpoint.attitude.pitch, -defaults().approachPitch_deg, 1e-3);
+  CHECK(modelParamWrite("flipflap", "go", 0));
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+  takeOffAgain();
   startManeuver();
   CHECK(phase() == FF_PHASE_APPROACH);
-  CHECK_NEAR(fake.pidSetpoint.attitude.pitch, -10.0, 1e-3);
+  CHECK_NEAR(model.pidSetpoint.attitude.pitch, -10.0, 1e-3);
 }
 
 static void test_that_flap_drives_only_the_rear_pair(void)
@@ -283,28 +307,28 @@ static void test_that_a_full_maneuver_perches_with_the_rear_pair_in_flap(void)
 {
   boot();
   memset(&watch, 0, sizeof(watch));
-  fake.runMotorHook = watchMotors;
+  model.runMotorHook = watchMotors;
   CHECK(tumble() == 1.0);
 
   startManeuver();
   CHECK(phase() == FF_PHASE_APPROACH);
   CHECK(tumble() == 0.0);
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
-  const int pidBefore = fake.pidCalls;
-  fakeRunMs(10);
-  CHECK(fake.pidCalls == pidBefore + 10); /* the PID runs every ms in the approach */
-  CHECK(fake.control.controlMode == controlModeLegacy);
-  CHECK_NEAR(fake.control.thrust, (double)ffAdapterThrustCommandFromN(defaults().approachThrust_N), 0.5);
+  const int pidBefore = model.pidCalls;
+  modelRunMs(10);
+  CHECK(model.pidCalls == pidBefore + 10); /* the PID runs every ms in the approach */
+  CHECK(model.control.controlMode == controlModeLegacy);
+  CHECK_NEAR(model.control.thrust, (double)ffAdapterThrustCommandFromN(defaults().approachThrust_N), 0.5);
 
   hitTheWall();
   CHECK(phase() == FF_PHASE_FLIP);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
   CHECK(flipflapControllerOutput()->impactTick != 0u);
 
   flipThenSwing();
   CHECK(runUntilEnding(1000) < 1000);
   CHECK(phase() == FF_PHASE_PERCHED);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
   CHECK(watch.flapCalls > 0);
   CHECK(watch.flapRearOn > 0);
   CHECK(watch.flapFrontOn == 0);
@@ -314,31 +338,31 @@ static void test_that_a_full_maneuver_perches_with_the_rear_pair_in_flap(void)
   CHECK(go() == 0.0);
 
   /* The phase events: approach, impact, flip, flap, perched, each with its tick. */
-  CHECK(fake.eventName != NULL && strcmp(fake.eventName, "flipflapPhase") == 0);
-  CHECK(fake.events == 5);
-  CHECK(fake.eventPhase[0] == FF_PHASE_APPROACH);
-  CHECK(fake.eventPhase[1] == FF_PHASE_IMPACT);
-  CHECK(fake.eventPhase[2] == FF_PHASE_FLIP);
-  CHECK(fake.eventPhase[3] == FF_PHASE_FLAP);
-  CHECK(fake.eventPhase[4] == FF_PHASE_PERCHED);
-  CHECK(fake.eventTick[1] == flipflapControllerOutput()->impactTick);
-  CHECK(fake.eventTick[2] == fake.eventTick[1] + 1u);
+  CHECK(model.eventName != NULL && strcmp(model.eventName, "flipflapPhase") == 0);
+  CHECK(model.events == 5);
+  CHECK(model.eventPhase[0] == FF_PHASE_APPROACH);
+  CHECK(model.eventPhase[1] == FF_PHASE_IMPACT);
+  CHECK(model.eventPhase[2] == FF_PHASE_FLIP);
+  CHECK(model.eventPhase[3] == FF_PHASE_FLAP);
+  CHECK(model.eventPhase[4] == FF_PHASE_PERCHED);
+  CHECK(model.eventTick[1] == flipflapControllerOutput()->impactTick);
+  CHECK(model.eventTick[2] == model.eventTick[1] + 1u);
   for (int i = 1; i < 5; i++) {
-    CHECK(fake.eventTick[i - 1] < fake.eventTick[i]);
+    CHECK(model.eventTick[i - 1] < model.eventTick[i]);
   }
 
   /* End hold: motors off, tumble check still off, then restored. */
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS - 20u);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS - 20u);
   CHECK(tumble() == 0.0);
-  CHECK(fakeMotorsOff());
-  fakeRunMs(40);
+  CHECK(modelMotorsOff());
+  modelRunMs(40);
   CHECK(tumble() == 1.0);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
-  CHECK(fake.relaxCalls == 2); /* at the start (a client outranks the app) and at the hand-back */
-  fakeRunMs(30);
+  CHECK(model.relaxCalls == 2); /* at the start (a client outranks the app) and at the hand-back */
+  modelRunMs(30);
   CHECK(phase() == FF_PHASE_IDLE);
-  CHECK(fake.eventPhase[fake.events - 1] == FF_PHASE_IDLE);
-  CHECK(fake.badModeCalls == 0);
+  CHECK(model.eventPhase[model.events - 1] == FF_PHASE_IDLE);
+  CHECK(model.badModeCalls == 0);
 }
 
 static void test_that_the_command_is_held_between_core_ticks(void)
@@ -348,7 +372,7 @@ static void test_that_the_command_is_held_between_core_ticks(void)
   flipflapStatus_t before;
   flipflapStatus_t after;
   flipflapHandoffStatus(flipflapHandoffShared(), &before);
-  fakeRunMs(1000);
+  modelRunMs(1000);
   flipflapHandoffStatus(flipflapHandoffShared(), &after);
   CHECK(((after.beat - before.beat) & 0x7fff) == 100); /* 100 Hz, not 1 kHz */
 }
@@ -356,62 +380,57 @@ static void test_that_the_command_is_held_between_core_ticks(void)
 static void test_that_the_commander_is_fed_every_100_ms_or_faster_through_the_maneuver(void)
 {
   boot();
-  const uint32_t startMs = fake.nowMs;
+  const uint32_t startMs = model.nowMs;
   startManeuver();
   hitTheWall();
   flipThenSwing();
-  fakeRunMs(400 + FLIPFLAP_APP_END_HOLD_MS + 100u);
+  modelRunMs(400 + FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
-  CHECK(fake.feeds > 100);
-  CHECK(fake.lastPriority == COMMANDER_PRIORITY_HIGHLEVEL);
-  CHECK(fake.refusedFeeds == 0);
+  CHECK(model.feeds > 100);
+  CHECK(model.lastPriority == COMMANDER_PRIORITY_HIGHLEVEL);
+  CHECK(model.refusedFeeds == 0);
   /* From the start to the end of the end hold, never a gap over 100 ms. */
-  uint32_t lastFeed = fake.feedMs[fake.feeds - 1];
+  uint32_t lastFeed = model.feedMs[model.feeds - 1];
   CHECK(feedGapMaxMs(startMs + 10u, lastFeed) <= 100);
   /* Feeds while running are flight setpoints, the last ones null (motors off). */
-  CHECK(!fake.feedNull[0]);
-  CHECK(fake.feedNull[fake.feeds - 1]);
+  CHECK(!model.feedNull[0]);
+  CHECK(model.feedNull[model.feeds - 1]);
 }
 
 static void endWithTumbleCheck(double tumbleBefore, void (*ending)(void), flipflapEnd_t expected)
 {
   boot();
-  CHECK(fakeParamWrite("supervisor", "tmblChckEn", tumbleBefore));
+  CHECK(modelParamWrite("supervisor", "tmblChckEn", tumbleBefore));
   startManeuver();
   CHECK(tumble() == 0.0);
   ending();
-  fakeRunMs(50);
+  modelRunMs(50);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == expected);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
   CHECK(go() == 0.0);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 50u);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   CHECK(tumble() == tumbleBefore);
 }
 
 static void endByStop(void)
 {
-  CHECK(fakeParamWrite("flipflap", "go", 0));
-}
-
-static void endByApproachTimeout(void)
-{
-  fakeRunMs(secondsToMs(defaults().approachDuration_s) + 100u); /* no impact */
+  CHECK(modelParamWrite("flipflap", "go", 0));
 }
 
 static void endBySupervisor(void)
 {
-  fake.canFly = false;
-  fakeRunMs(20);
-  fake.canFly = true;
+  modelSupervisorSet(MODEL_SUP_LOCKED);
+  modelRunMs(20);
+  modelSupervisorSet(MODEL_SUP_FLYING);
 }
 
 static void endByNanSensor(void)
 {
-  fake.sensors.gyro.z = NAN;
-  fakeRunMs(20);
-  fake.sensors.gyro.z = 0.0f;
+  model.sensors.gyro.z = NAN;
+  modelRunMs(20);
+  model.sensors.gyro.z = 0.0f;
 }
 
 static void endByControllerReinit(void)
@@ -419,16 +438,16 @@ static void endByControllerReinit(void)
   /* stabilizer.controller = 0 (auto) mid-maneuver re-runs the controller's
    * init: the maneuver ends at once with motors off. */
   controllerOutOfTreeInit();
-  fakeRunMs(1);
-  CHECK(fakeMotorsOff());
-  fakeRunMs(20);
+  modelRunMs(1);
+  CHECK(modelMotorsOff());
+  modelRunMs(20);
 }
 
 static void endByPerch(void)
 {
   hitTheWall();
   flipThenSwing();
-  fakeRunMs(400);
+  modelRunMs(400);
   CHECK(phase() == FF_PHASE_PERCHED);
 }
 
@@ -436,10 +455,9 @@ static void test_that_the_tumble_check_is_restored_after_every_ending(void)
 {
   endWithTumbleCheck(1.0, endByPerch, FLIPFLAP_END_PERCHED);
   endWithTumbleCheck(1.0, endByStop, FLIPFLAP_END_STOP);
-  endWithTumbleCheck(1.0, endByApproachTimeout, FLIPFLAP_END_ABORT);
-  endWithTumbleCheck(1.0, endBySupervisor, FLIPFLAP_END_ABORT);
+  endWithTumbleCheck(1.0, endBySupervisor, FLIPFLAP_END_SUPERVISOR);
   endWithTumbleCheck(1.0, endByNanSensor, FLIPFLAP_END_ABORT);
-  endWithTumbleCheck(1.0, endByControllerReinit, FLIPFLAP_END_ABORT);
+  endWithTumbleCheck(1.0, endByControllerReinit, FLIPFLAP_END_CONTROLLER);
   /* A check that was off before stays off. */
   endWithTumbleCheck(0.0, endByStop, FLIPFLAP_END_STOP);
 }
@@ -447,13 +465,13 @@ static void test_that_the_tumble_check_is_restored_after_every_ending(void)
 static void test_that_a_silent_controller_ends_the_maneuver_and_restores_the_tumble_check(void)
 {
   boot();
-  fake.controllerSilent = true;
-  CHECK(fakeParamWrite("flipflap", "go", 1));
-  fakeRunMs(10 + FLIPFLAP_APP_ACK_TIMEOUT_MS + 20u);
+  model.controllerSilent = true;
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(FLIPFLAP_APP_PREFEED_MS + 10u + FLIPFLAP_APP_ACK_TIMEOUT_MS + 20u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == FLIPFLAP_END_CONTROLLER);
-  CHECK(fake.feedNull[fake.feeds - 1]);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 20u);
+  CHECK(model.feedNull[model.feeds - 1]);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(tumble() == 1.0);
   CHECK(go() == 0.0);
 }
@@ -462,18 +480,18 @@ static void test_that_a_null_setpoint_gives_motors_off_and_stops_the_maneuver(vo
 {
   boot();
   startManeuver();
-  CHECK(!fakeMotorsOff());
+  CHECK(!modelMotorsOff());
   /* A client's stop between two app feeds: zero thrust, z not controlled. */
-  fakeRunMs(2);
+  modelRunMs(2);
   setpoint_t stop;
   flipflapSetpointNull(&stop);
   commanderSetSetpoint(&stop, COMMANDER_PRIORITY_CRTP);
-  fakeRunMs(1);
-  CHECK(fakeMotorsOff());
-  fakeRunMs(20);
+  modelRunMs(1);
+  CHECK(modelMotorsOff());
+  modelRunMs(20);
   CHECK(phase() == FF_PHASE_ABORT);
   CHECK(flipflapControllerOutput()->abortReason == FF_ABORT_STOP);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
   CHECK(flipflapSetpointIsNull(&stop));
 }
 
@@ -481,13 +499,13 @@ static void test_that_supervisor_refusal_gives_motors_off_at_once(void)
 {
   boot();
   startManeuver();
-  CHECK(!fakeMotorsOff());
+  CHECK(!modelMotorsOff());
   /* The controller itself asks the supervisor, whatever the setpoint says. */
   control_t control;
-  fake.canFly = false;
+  modelSupervisorSet(MODEL_SUP_LOCKED);
   setpoint_t sp;
   flipflapSetpointAttitude(&sp, -30.0f, 52000.0f);
-  controllerOutOfTree(&control, &sp, &fake.sensors, &fake.state, fake.step + 1u);
+  controllerOutOfTree(&control, &sp, &model.sensors, &model.state, model.step + 1u);
   CHECK(control.controlMode == controlModeForce);
   for (int i = 0; i < 4; i++) {
     CHECK(control.normalizedForces[i] == 0.0f);
@@ -498,22 +516,22 @@ static void test_that_idle_flies_the_commanders_setpoint_and_a_null_one_is_motor
 {
   boot();
   clientHover(40000.0f);
-  fakeRunMs(50);
+  modelRunMs(50);
   CHECK(phase() == FF_PHASE_IDLE);
-  CHECK(fake.control.controlMode == controlModeLegacy);
-  CHECK_NEAR(fake.control.thrust, 40000.0, 0.5);
-  CHECK_NEAR(fake.pidSetpoint.thrust, 40000.0, 0.5);
+  CHECK(model.control.controlMode == controlModeLegacy);
+  CHECK_NEAR(model.control.thrust, 40000.0, 0.5);
+  CHECK_NEAR(model.pidSetpoint.thrust, 40000.0, 0.5);
   setpoint_t stop;
   flipflapSetpointNull(&stop);
   commanderSetSetpoint(&stop, COMMANDER_PRIORITY_CRTP);
-  fakeRunMs(1);
-  CHECK(fakeMotorsOff());
+  modelRunMs(1);
+  CHECK(modelMotorsOff());
   clientHover(40000.0f);
-  fake.canFly = false;
+  modelSupervisorSet(MODEL_SUP_LOCKED);
   control_t control;
-  controllerOutOfTree(&control, &fake.setpoint, &fake.sensors, &fake.state, fake.step + 1u);
+  controllerOutOfTree(&control, &model.setpoint, &model.sensors, &model.state, model.step + 1u);
   CHECK(control.controlMode == controlModeForce && control.normalizedForces[1] == 0.0f);
-  CHECK(fake.badModeCalls == 0);
+  CHECK(model.badModeCalls == 0);
 }
 
 static void test_that_a_nan_or_infinite_sensor_value_gives_motors_off(void)
@@ -522,35 +540,49 @@ static void test_that_a_nan_or_infinite_sensor_value_gives_motors_off(void)
   for (size_t k = 0; k < sizeof(bad) / sizeof(bad[0]); k++) {
     boot();
     startManeuver();
-    CHECK(!fakeMotorsOff());
-    fake.sensors.acc.y = bad[k];
-    fakeRunMs(10);
+    CHECK(!modelMotorsOff());
+    model.sensors.acc.y = bad[k];
+    modelRunMs(10);
     CHECK(phase() == FF_PHASE_ABORT);
     CHECK(flipflapControllerOutput()->abortReason == FF_ABORT_INPUT);
-    CHECK(fakeMotorsOff());
+    CHECK(modelMotorsOff());
   }
   /* A NaN estimator pitch too. */
   boot();
   startManeuver();
-  fake.state.attitude.pitch = NAN;
-  fakeRunMs(10);
+  model.state.attitude.pitch = NAN;
+  modelRunMs(10);
   CHECK(phase() == FF_PHASE_ABORT);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
 }
 
-static void test_that_the_approach_times_out_to_motors_off(void)
+static void test_that_a_missed_wall_ends_level_at_hover_thrust_for_a_second_then_the_planner_lands_it(void)
 {
   boot();
-  CHECK(fakeParamWrite("flipflap", "duration", 1.0));
-  fakeRunMs(10);
+  CHECK(modelParamWrite("flipflap", "duration", 1.0));
+  modelRunMs(10);
   startManeuver();
-  fakeRunMs(900);
+  modelRunMs(900);
   CHECK(phase() == FF_PHASE_APPROACH);
-  fakeRunMs(200);
+  modelRunMs(200);
   CHECK(phase() == FF_PHASE_ABORT);
   CHECK(flipflapControllerOutput()->abortReason == FF_ABORT_APPROACH_TIMEOUT);
-  CHECK(fakeMotorsOff());
-  CHECK(flipflapAppLastEnd() == FLIPFLAP_END_ABORT);
+  CHECK(flipflapAppLastEnd() == FLIPFLAP_END_MISSED);
+  CHECK(flipflapAppState() == FLIPFLAP_APP_LEVEL);
+  CHECK(tumble() == 1.0); /* level and powered: the firmware's tumble check is back on */
+  /* level at the hover command measured before go, never motors off */
+  for (uint32_t i = 0; i < FLIPFLAP_APP_LEVEL_HOLD_MS - 150u; i++) {
+    modelRunMs(1);
+    CHECK(!modelMotorsOff());
+    CHECK(model.pidSetpoint.attitude.pitch == 0.0f && model.pidSetpoint.mode.z == modeDisable);
+    CHECK_NEAR(model.motors[0], model.hoverThrust, 1.0);
+  }
+  modelRunMs(200);
+  /* then the planner, which flew it before go, lands it: motors on until it is down */
+  CHECK(model.plannerLandCalls == 1);
+  CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+  CHECK(model.pidSetpoint.mode.z == modeAbs && !modelMotorsOff());
+  CHECK(go() == 0.0);
 }
 
 static void test_that_the_flip_times_out_to_motors_off(void)
@@ -559,22 +591,23 @@ static void test_that_the_flip_times_out_to_motors_off(void)
   startManeuver();
   hitTheWall();
   CHECK(phase() == FF_PHASE_FLIP);
-  fakeRunMs(secondsToMs(defaults().flipTimeout_s) - 50u); /* no swing */
+  modelRunMs(secondsToMs(defaults().flipTimeout_s) - 50u); /* no swing */
   CHECK(phase() == FF_PHASE_FLIP);
-  fakeRunMs(100u);
+  modelRunMs(100u);
   CHECK(phase() == FF_PHASE_ABORT);
   CHECK(flipflapControllerOutput()->abortReason == FF_ABORT_FLIP_TIMEOUT);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
 }
 
 static void tickForeverInApproach(void)
 {
   static uint16_t beat;
+  static bool taken;
   ffConfig_t config;
-  (void)flipflapHandoffTake(flipflapHandoffShared(), &config);
-  if (fake.step % 10u == 0u) {
-    beat = (uint16_t)((beat + 1u) & 0x7fffu);
-    const flipflapStatus_t status = { .phase = FF_PHASE_APPROACH, .active = true, .beat = beat };
+  taken = taken || flipflapHandoffTake(flipflapHandoffShared(), &config) == FLIPFLAP_REQUEST_START;
+  if (model.step % 10u == 0u) {
+    beat = (uint16_t)((beat + 1u) % FLIPFLAP_BEAT_WRAP);
+    const flipflapStatus_t status = { .phase = FF_PHASE_APPROACH, .active = taken, .beat = beat };
     flipflapHandoffPublish(flipflapHandoffShared(), &status);
   }
 }
@@ -582,51 +615,52 @@ static void tickForeverInApproach(void)
 static void test_that_the_app_timeout_covers_every_core_timeout(void)
 {
   boot();
-  CHECK(fakeParamWrite("flipflap", "armDelay", 0.5));
-  CHECK(fakeParamWrite("flipflap", "duration", 2.0));
-  CHECK(fakeParamWrite("flipflap", "flipTimeout", 1.0));
-  CHECK(fakeParamWrite("flipflap", "flapTimeout", 1.0));
-  fakeRunMs(10);
+  CHECK(modelParamWrite("flipflap", "armDelay", 0.5));
+  CHECK(modelParamWrite("flipflap", "duration", 2.0));
+  CHECK(modelParamWrite("flipflap", "flipTimeout", 1.0));
+  CHECK(modelParamWrite("flipflap", "flapTimeout", 1.0));
+  modelRunMs(10);
   /* A controller that takes the start and ticks but never ends: only the
    * app's own timeout can. */
-  fake.controllerSilent = true;
-  fake.runMotorHook = tickForeverInApproach;
+  model.controllerSilent = true;
+  model.runMotorHook = tickForeverInApproach;
   startManeuver();
-  fakeRunMs(4000);
+  modelRunMs(4000);
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
-  fakeRunMs(FLIPFLAP_APP_TIMEOUT_MARGIN_MS + 100u);
+  modelRunMs(FLIPFLAP_APP_TIMEOUT_MARGIN_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == FLIPFLAP_END_TIMEOUT);
-  CHECK(fakeMotorsOff());
+  CHECK(modelMotorsOff());
 }
 
 static void test_that_a_start_is_refused_when_the_supervisor_does_not_allow_flight(void)
 {
   boot();
-  fake.canFly = false;
-  CHECK(fakeParamWrite("flipflap", "go", 1));
-  fakeRunMs(30);
+  modelSupervisorSet(MODEL_SUP_LOCKED);
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(30);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   CHECK(go() == 0.0);
   CHECK(tumble() == 1.0);
   CHECK(phase() == FF_PHASE_IDLE);
-  CHECK(fakeConsoleHas("start refused"));
+  CHECK(modelConsoleHas("start refused"));
 }
 
 static void test_that_go_during_the_end_hold_is_ignored(void)
 {
   boot();
   startManeuver();
-  CHECK(fakeParamWrite("flipflap", "go", 0));
-  fakeRunMs(100);
+  CHECK(modelParamWrite("flipflap", "go", 0));
+  modelRunMs(100);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
-  CHECK(fakeParamWrite("flipflap", "go", 1));
-  fakeRunMs(20);
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(20);
   CHECK(go() == 0.0);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   /* and a second maneuver starts after it */
+  takeOffAgain();
   startManeuver();
   CHECK(phase() == FF_PHASE_APPROACH);
 }
@@ -651,11 +685,13 @@ static void test_that_the_handoff_keeps_a_request_until_it_is_taken(void)
   CHECK(flipflapHandoffPost(&h, FLIPFLAP_REQUEST_STOP, NULL));
   CHECK(flipflapHandoffTake(&h, &got) == FLIPFLAP_REQUEST_STOP);
 
-  const flipflapStatus_t s = { .phase = 5, .abortReason = 8, .active = true, .beat = 0x7fff };
+  const flipflapStatus_t s = { .phase = 5, .abortReason = 8, .active = true, .handedBack = true,
+                               .cause = FLIPFLAP_CAUSE_COUNT - 1, .beat = FLIPFLAP_BEAT_WRAP - 1u };
   flipflapStatus_t r;
   flipflapHandoffPublish(&h, &s);
   flipflapHandoffStatus(&h, &r);
-  CHECK(r.phase == 5 && r.abortReason == 8 && r.active && r.beat == 0x7fff);
+  CHECK(r.phase == 5 && r.abortReason == 8 && r.active && r.handedBack);
+  CHECK(r.cause == FLIPFLAP_CAUSE_COUNT - 1 && r.beat == FLIPFLAP_BEAT_WRAP - 1u);
 }
 
 static void test_that_the_null_setpoint_test_matches_the_commanders_stop(void)
@@ -686,26 +722,38 @@ static void clientPacketAt(uint32_t offsetMs, bool inFlap)
   startManeuver();
   if (inFlap) {
     hitTheWall();
-    fake.sensors.gyro.y = 200.0f;
-    fakeRunMs(100);
-    fake.sensors.gyro.y = -400.0f;
-    fakeRunMs(30);
+    model.sensors.gyro.y = 200.0f;
+    modelRunMs(100);
+    model.sensors.gyro.y = -400.0f;
+    modelRunMs(30);
     CHECK(phase() == FF_PHASE_FLAP);
   }
-  while (fake.nowMs % FLIPFLAP_APP_PERIOD_MS != 0u) {
-    fakeRunMs(1);
+  while (model.nowMs % FLIPFLAP_APP_PERIOD_MS != 0u) {
+    modelRunMs(1);
   }
-  fakeRunMs(offsetMs);
-  CHECK(!fakeMotorsOff());
+  modelRunMs(offsetMs);
+  CHECK(!modelMotorsOff());
   clientHover(30000.0f);
-  fakeRunMs(1);
-  CHECK(fakeMotorsOff());
-  fakeRunMs(30);
-  CHECK(fakeMotorsOff());
+  modelRunMs(1);
+  if (!inFlap) {
+    /* In the approach the client's setpoint flies from that very sample: no motor drop. */
+    for (int i = 0; i < 30; i++) {
+      CHECK(model.motors[0] == 30000u && model.motors[3] == 30000u);
+      modelRunMs(1);
+      clientHover(30000.0f);
+    }
+    CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+    CHECK(flipflapAppLastEnd() == FLIPFLAP_END_CLIENT);
+    CHECK(tumble() == 1.0);
+    return;
+  }
+  CHECK(modelMotorsOff());
+  modelRunMs(30);
+  CHECK(modelMotorsOff());
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == FLIPFLAP_END_CLIENT);
   CHECK(phase() == FF_PHASE_ABORT && flipflapControllerOutput()->abortReason == FF_ABORT_STOP);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 50u);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   CHECK(tumble() == 1.0);
 }
@@ -720,59 +768,61 @@ static void test_that_a_lone_client_setpoint_at_any_phase_of_the_feed_cycle_stop
 
 static void test_that_the_planners_null_setpoint_at_boot_does_not_stop_the_maneuver(void)
 {
-  boot(); /* the planner boots stopped: a null setpoint at 100 Hz at the app's priority */
-  fakeRunMs(50);
-  CHECK(fake.planner == FAKE_PLANNER_IDLE && fake.plannerWrites > 0);
+  boot();
+  model.planner = MODEL_PLANNER_IDLE; /* stopped, as it boots: a null setpoint at 100 Hz at the app's priority */
+  model.controllerParam = (uint8_t)ControllerTypeOot;
+  modelRunMs(50);
+  CHECK(model.planner == MODEL_PLANNER_IDLE && model.plannerWrites > 0);
   startManeuver();
-  CHECK(fake.planner == FAKE_PLANNER_DISABLED);
-  const int writes = fake.plannerWrites;
-  fakeRunMs(500);
-  CHECK(fake.plannerWrites == writes);
-  CHECK(phase() == FF_PHASE_APPROACH && !fakeMotorsOff());
+  CHECK(model.planner == MODEL_PLANNER_DISABLED);
+  const int writes = model.plannerWrites;
+  modelRunMs(500);
+  CHECK(model.plannerWrites == writes);
+  CHECK(phase() == FF_PHASE_APPROACH && !modelMotorsOff());
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
-  CHECK(fakeParamWrite("flipflap", "go", 0));
+  CHECK(modelParamWrite("flipflap", "go", 0));
   CHECK(runUntilEnding(100) < 100);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 50u);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   /* handed back as it booted: stopped, motors off, a takeoff accepted again */
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
-  CHECK(fake.planner == FAKE_PLANNER_IDLE && fake.plannerStopCalls == 1);
-  fakeRunMs(30);
-  CHECK(fake.plannerWrites > writes && fakeMotorsOff());
+  CHECK(model.planner == MODEL_PLANNER_IDLE && model.plannerStopCalls == 1);
+  modelRunMs(30);
+  CHECK(model.plannerWrites > writes && modelMotorsOff());
 }
 
 static void test_that_a_hovering_planner_neither_flies_the_maneuver_nor_resumes_its_hover_after_it(void)
 {
   boot();
-  fake.planner = FAKE_PLANNER_FLYING; /* a client's takeoff: hovering at 0.5 m */
-  fake.plannerHoverZ = 0.5f;
-  fakeRunMs(50);
-  CHECK(fake.pidSetpoint.mode.z == modeAbs);
+  model.planner = MODEL_PLANNER_FLYING; /* a client's takeoff: hovering at 0.5 m */
+  model.plannerHoverZ = 0.5f;
+  modelRunMs(50);
+  CHECK(model.pidSetpoint.mode.z == modeAbs);
   startManeuver();
-  for (int i = 0; i < 3000; i++) {
-    fakeRunMs(1);
-    CHECK(fake.pidCalls == 0 || fake.pidSetpoint.mode.z == modeDisable);
-    fake.pidCalls = 0;
+  for (int i = 0; i < 1000; i++) {
+    modelRunMs(1);
+    CHECK(model.pidCalls == 0 || model.pidSetpoint.mode.z == modeDisable);
+    model.pidCalls = 0;
   }
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING || flipflapAppState() == FLIPFLAP_APP_ENDING);
-  CHECK(fakeParamWrite("flipflap", "go", 0));
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
+  CHECK(modelParamWrite("flipflap", "go", 0));
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   /* the hand-back stops the planner: motors off, not back to the hover point */
-  CHECK(fake.planner == FAKE_PLANNER_IDLE);
+  CHECK(model.planner == MODEL_PLANNER_IDLE);
   for (int i = 0; i < 100; i++) {
-    fakeRunMs(1);
-    CHECK(fakeMotorsOff());
-    CHECK(fake.pidSetpoint.mode.z == modeDisable);
+    modelRunMs(1);
+    CHECK(modelMotorsOff());
+    CHECK(model.pidSetpoint.mode.z == modeDisable);
   }
 }
 
 /* go = 1 and run until the app has posted the START, the controller not yet taken it. */
 static void postStartUntaken(void)
 {
-  fake.state.attitude.pitch = -30.0f;
-  CHECK(fakeParamWrite("flipflap", "go", 1));
-  for (int i = 0; i < 20 && flipflapAppState() != FLIPFLAP_APP_RUNNING; i++) {
-    fakeRunMs(1);
+  model.state.attitude.pitch = -30.0f;
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  for (uint32_t i = 0; i < FLIPFLAP_APP_PREFEED_MS + 20u && flipflapAppState() != FLIPFLAP_APP_RUNNING; i++) {
+    modelRunMs(1);
   }
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
   CHECK(flipflapHandoffIsPending(flipflapHandoffShared()));
@@ -781,26 +831,26 @@ static void postStartUntaken(void)
 /* After a start that went wrong: ended within 30 ms, motors off from then on. */
 static void checkEndsWithMotorsOff(flipflapEnd_t reason)
 {
-  fakeRunMs(30);
+  modelRunMs(30);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == reason);
   for (int i = 0; i < 500; i++) {
-    fakeRunMs(1);
-    CHECK(fakeMotorsOff());
+    modelRunMs(1);
+    CHECK(modelMotorsOff());
   }
 }
 
 static void test_that_a_controller_tick_anywhere_inside_the_start_sees_the_approach_not_a_stale_setpoint(void)
 {
   boot();
-  clientHover(30000.0f); /* a client flew it until now, at the client's priority */
-  fakeRunMs(50);
-  fake.preemptApp = true; /* a 100 Hz tick inside every planner/priority call of the app */
+  clientHover(30000.0f); /* a client flew it until 0.6 s ago (no longer streaming), at the client's priority */
+  modelRunMs(600);
+  model.preemptApp = true; /* a 100 Hz tick inside every planner/priority call of the app */
   startManeuver();
-  fake.preemptApp = false;
-  fakeRunMs(100);
+  model.preemptApp = false;
+  modelRunMs(100);
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
-  CHECK(phase() == FF_PHASE_APPROACH && !fakeMotorsOff());
+  CHECK(phase() == FF_PHASE_APPROACH && !modelMotorsOff());
 }
 
 static void test_that_a_controller_reinit_between_the_start_and_its_take_ends_with_motors_off(void)
@@ -808,13 +858,14 @@ static void test_that_a_controller_reinit_between_the_start_and_its_take_ends_wi
   boot();
   postStartUntaken();
   controllerOutOfTreeInit(); /* stabilizer.controller = 0 */
-  checkEndsWithMotorsOff(FLIPFLAP_END_ABORT);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS);
+  checkEndsWithMotorsOff(FLIPFLAP_END_CONTROLLER);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   /* and the next maneuver starts normally */
+  takeOffAgain();
   startManeuver();
-  fakeRunMs(100);
-  CHECK(phase() == FF_PHASE_APPROACH && !fakeMotorsOff());
+  modelRunMs(100);
+  CHECK(phase() == FF_PHASE_APPROACH && !modelMotorsOff());
 }
 
 static void test_that_a_start_wiped_from_the_handoff_ends_the_maneuver_within_one_beat(void)
@@ -831,32 +882,33 @@ static void test_that_a_controller_reinit_during_the_flap_ends_the_maneuver_with
   boot();
   startManeuver();
   hitTheWall();
-  fake.sensors.gyro.y = 200.0f;
-  fakeRunMs(100);
-  fake.sensors.gyro.y = -400.0f;
-  fakeRunMs(30);
-  CHECK(phase() == FF_PHASE_FLAP && !fakeMotorsOff());
+  model.sensors.gyro.y = 200.0f;
+  modelRunMs(100);
+  model.sensors.gyro.y = -400.0f;
+  modelRunMs(30);
+  CHECK(phase() == FF_PHASE_FLAP && !modelMotorsOff());
   controllerOutOfTreeInit(); /* stabilizer.controller = 0 */
   for (int i = 0; i < 50; i++) {
-    fakeRunMs(1);
-    CHECK(fakeMotorsOff());
+    modelRunMs(1);
+    CHECK(modelMotorsOff());
   }
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
-  CHECK(flipflapAppLastEnd() == FLIPFLAP_END_ABORT);
-  fakeRunMs(FLIPFLAP_APP_END_HOLD_MS + 50u);
+  CHECK(flipflapAppLastEnd() == FLIPFLAP_END_CONTROLLER);
+  modelRunMs(FLIPFLAP_APP_END_HOLD_MS + 100u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
   /* and the next maneuver starts normally */
+  takeOffAgain();
   startManeuver();
-  CHECK(phase() == FF_PHASE_APPROACH && !fakeMotorsOff());
+  CHECK(phase() == FF_PHASE_APPROACH && !modelMotorsOff());
 }
 
 static void test_that_a_maneuver_across_the_step_counter_wrap_runs_on(void)
 {
   boot();
-  fake.step = UINT32_MAX - 300u;
+  model.step = UINT32_MAX - 300u;
   startManeuver();
-  fakeRunMs(600);
-  CHECK(fake.step < 1000u); /* wrapped */
+  modelRunMs(600);
+  CHECK(model.step < 1000u); /* wrapped */
   CHECK(phase() == FF_PHASE_APPROACH);
   CHECK(flipflapControllerOutput()->abortReason == FF_ABORT_NONE);
 }
@@ -866,19 +918,19 @@ static void test_that_a_maneuver_across_the_step_counter_wrap_runs_on(void)
 static void trackedPitchAt(uint32_t stepUs)
 {
   boot();
-  fake.stepUs = stepUs;
+  model.stepUs = stepUs;
   startManeuver();
   hitTheWall();
   /* the dither (+-1e-3 deg/s, alternating) keeps the stuck check quiet and cancels out */
   do {
-    fakeRunMs(1);
-  } while (fake.step % 10u != 0u); /* a 100 Hz tick has just run */
+    modelRunMs(1);
+  } while (model.step % 10u != 0u); /* a 100 Hz tick has just run */
   const double before = flipflapControllerOutput()->pitchQ16 / 65536.0;
-  const uint64_t t0 = fake.nowUs;
-  fake.sensors.gyro.y = -400.0f; /* nose up at 400 deg/s */
-  fakeRunMs(300);                /* exactly 30 ticks, each integrating its own elapsed time */
+  const uint64_t t0 = model.nowUs;
+  model.sensors.gyro.y = -400.0f; /* nose up at 400 deg/s */
+  modelRunMs(300);                /* exactly 30 ticks, each integrating its own elapsed time */
   const double after = flipflapControllerOutput()->pitchQ16 / 65536.0;
-  const double trueDeg = 400.0 * (double)(fake.nowUs - t0) * 1e-6;
+  const double trueDeg = 400.0 * (double)(model.nowUs - t0) * 1e-6;
   const double swing = after - before;
   CHECK(fabs(swing - trueDeg) <= 0.002 * trueDeg);
   CHECK(fabs(trueDeg - 120.0) > 0.04 * 120.0); /* 10 ms per tick would be 4-5 % off here */
@@ -891,9 +943,147 @@ static void test_that_the_tracked_pitch_follows_real_time_at_950_and_1050_hz_imu
   trackedPitchAt(952u);
 }
 
+/* go refused: the reason on the console and in flipflapApp.refused, go back to 0, motors untouched. */
+static void checkRefused(flipflapRefused_t why)
+{
+  modelConsoleClear();
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(FLIPFLAP_APP_PREFEED_MS + 50u);
+  CHECK(flipflapAppLastRefusal() == why);
+  CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+  CHECK(modelConsoleHas("start refused"));
+  CHECK(go() == 0.0);
+  CHECK(phase() == FF_PHASE_IDLE);
+}
+
+static void test_that_go_on_the_floor_is_refused_as_not_flying_unless_in_bench_mode(void)
+{
+  boot();
+  modelSupervisorSet(MODEL_SUP_LANDED); /* supervisorCanFly() is true here, supervisorIsFlying() false */
+  model.planner = MODEL_PLANNER_IDLE;
+  checkRefused(FLIPFLAP_REFUSED_NOT_FLYING);
+  CHECK(modelParamWrite("flipflap", "bench", 1));
+  modelConsoleClear();
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(FLIPFLAP_APP_PREFEED_MS + 30u);
+  CHECK(modelConsoleHas("BENCH MODE"));
+  CHECK(phase() == FF_PHASE_APPROACH);
+}
+
+static void test_that_go_with_another_controller_selected_is_refused(void)
+{
+  boot();
+  CHECK(modelParamWrite("stabilizer", "controller", 1)); /* PID */
+  modelRunMs(20);
+  checkRefused(FLIPFLAP_REFUSED_CONTROLLER);
+}
+
+static void test_that_go_while_a_client_streams_is_refused(void)
+{
+  boot();
+  model.clientStreaming = true;
+  modelRunMs(100);
+  checkRefused(FLIPFLAP_REFUSED_CLIENT);
+}
+
+static void test_that_go_with_motor_power_set_enabled_is_refused(void)
+{
+  boot();
+  CHECK(modelParamWrite("motorPowerSet", "enable", 1));
+  checkRefused(FLIPFLAP_REFUSED_MOTOR_POWER);
+}
+
+static void test_that_go_on_a_crazyflie_21_brushless_is_refused(void)
+{
+  boot();
+  model.deviceType = "C21B";
+  checkRefused(FLIPFLAP_REFUSED_PLATFORM);
+}
+
+static void test_that_the_sensor_type_read_at_run_time_reaches_the_params(void)
+{
+  boot();
+  ffParams_t p;
+  flipflapParamsDefault(&p);
+  CHECK(p.sensor == FF_SENSOR_MPU9250);
+  model.bmi088 = true;
+  flipflapParamsDefault(&p);
+  CHECK(p.sensor == FF_SENSOR_BMI088);
+  CHECK_NEAR(p.approachDuration_s, 1.5, 1e-6);
+}
+
+static void test_that_nothing_prints_or_fires_an_event_from_the_stabilizer_task(void)
+{
+  boot();
+  startManeuver();
+  hitTheWall();
+  flipThenSwing();
+  modelRunMs(1000);
+  controllerOutOfTreeInit();
+  modelRunMs(100);
+  CHECK(model.events > 0);
+  CHECK(model.printsInStabilizer == 0);
+  CHECK(model.eventsInStabilizer == 0);
+}
+
+static void test_that_a_free_fall_in_the_flip_ends_the_maneuver_as_free_fall(void)
+{
+  boot();
+  startManeuver();
+  hitTheWall();
+  CHECK(phase() == FF_PHASE_FLIP);
+  model.sensors.acc.z = 0.0f; /* let go: every axis near 0 g */
+  modelRunMs(60);
+  CHECK(flipflapAppLastEnd() == FLIPFLAP_END_FREE_FALL);
+  CHECK(modelMotorsOff());
+}
+
+static void test_that_a_high_level_land_in_the_approach_hands_the_vehicle_to_the_planner(void)
+{
+  boot();
+  startManeuver();
+  CHECK(phase() == FF_PHASE_APPROACH);
+  CHECK(modelHighLevel(MODEL_HL_LAND) == 0);
+  for (int i = 0; i < 30; i++) {
+    modelRunMs(1);
+    CHECK(!modelMotorsOff());
+  }
+  CHECK(flipflapAppLastEnd() == FLIPFLAP_END_HIGHLEVEL);
+  CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+  CHECK(model.planner == MODEL_PLANNER_LANDING && model.pidSetpoint.mode.z == modeAbs);
+}
+
+static void test_that_the_pid_mode_change_happens_in_the_level_prefeed_before_the_start(void)
+{
+  boot();
+  modelRunMs(50); /* the planner's position-mode hover */
+  const int resets = model.pidResets;
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(FLIPFLAP_APP_PREFEED_MS + 30u);
+  CHECK(phase() == FF_PHASE_APPROACH);
+  CHECK(model.pidResets == resets + 1); /* one reset: position -> attitude modes, none at the START */
+  CHECK(model.nowMs - model.pidResetMs >= FLIPFLAP_APP_PREFEED_MS);
+}
+
+static void test_that_past_the_approach_the_commander_holds_a_harmless_setpoint(void)
+{
+  boot();
+  startManeuver();
+  hitTheWall();
+  CHECK(phase() == FF_PHASE_FLIP);
+  CHECK(model.setpoint.thrust == 0.0f && model.setpoint.mode.z == modeDisable);
+  /* a controller switched to now flies nothing */
+  CHECK(modelParamWrite("stabilizer", "controller", 1));
+  for (int i = 0; i < 60; i++) {
+    modelRunMs(1);
+    CHECK(modelMotorsOff());
+  }
+}
+
 typedef struct {
   const char *name;
   void (*fn)(void);
+
 } testCase_t;
 
 #define TEST(fn) { #fn, fn }
@@ -914,7 +1104,7 @@ static const testCase_t tests[] = {
   TEST(test_that_supervisor_refusal_gives_motors_off_at_once),
   TEST(test_that_idle_flies_the_commanders_setpoint_and_a_null_one_is_motors_off),
   TEST(test_that_a_nan_or_infinite_sensor_value_gives_motors_off),
-  TEST(test_that_the_approach_times_out_to_motors_off),
+  TEST(test_that_a_missed_wall_ends_level_at_hover_thrust_for_a_second_then_the_planner_lands_it),
   TEST(test_that_the_flip_times_out_to_motors_off),
   TEST(test_that_the_app_timeout_covers_every_core_timeout),
   TEST(test_that_a_start_is_refused_when_the_supervisor_does_not_allow_flight),
@@ -928,6 +1118,17 @@ static const testCase_t tests[] = {
   TEST(test_that_a_controller_reinit_between_the_start_and_its_take_ends_with_motors_off),
   TEST(test_that_a_start_wiped_from_the_handoff_ends_the_maneuver_within_one_beat),
   TEST(test_that_a_controller_reinit_during_the_flap_ends_the_maneuver_with_motors_off),
+  TEST(test_that_go_on_the_floor_is_refused_as_not_flying_unless_in_bench_mode),
+  TEST(test_that_go_with_another_controller_selected_is_refused),
+  TEST(test_that_go_while_a_client_streams_is_refused),
+  TEST(test_that_go_with_motor_power_set_enabled_is_refused),
+  TEST(test_that_go_on_a_crazyflie_21_brushless_is_refused),
+  TEST(test_that_the_sensor_type_read_at_run_time_reaches_the_params),
+  TEST(test_that_nothing_prints_or_fires_an_event_from_the_stabilizer_task),
+  TEST(test_that_a_free_fall_in_the_flip_ends_the_maneuver_as_free_fall),
+  TEST(test_that_a_high_level_land_in_the_approach_hands_the_vehicle_to_the_planner),
+  TEST(test_that_the_pid_mode_change_happens_in_the_level_prefeed_before_the_start),
+  TEST(test_that_past_the_approach_the_commander_holds_a_harmless_setpoint),
   TEST(test_that_a_maneuver_across_the_step_counter_wrap_runs_on),
   TEST(test_that_the_tracked_pitch_follows_real_time_at_950_and_1050_hz_imu_rates),
 };
@@ -964,18 +1165,25 @@ static const char *logTypeName(uint8_t type)
   }
 }
 
+
 static int listNames(void)
 {
   const char *group = NULL;
-  for (size_t i = 0; i < fakeParamCount(); i++) {
-    const struct param_s *p = fakeParamAt(i, &group);
+  for (size_t i = 0; i < modelParamCount(); i++) {
+    const struct param_s *p = modelParamAt(i, &group);
     printf("param %s.%s %s\n", group, p->name, paramTypeName(p->type));
   }
-  for (size_t i = 0; i < fakeLogCount(); i++) {
-    const struct log_s *l = fakeLogAt(i, &group);
+  for (size_t i = 0; i < modelLogCount(); i++) {
+    const struct log_s *l = modelLogAt(i, &group);
     printf("log %s.%s %s\n", group, l->name, logTypeName(l->type));
   }
   printf("event flipflapPhase\n");
+  for (int k = 0; k < FLIPFLAP_END_COUNT; k++) {
+    printf("end %s\n", flipflapAppEndName(k));
+  }
+  for (int k = 0; k < FLIPFLAP_REFUSED_COUNT; k++) {
+    printf("refused %s\n", flipflapAppRefusalName(k));
+  }
   return 0;
 }
 

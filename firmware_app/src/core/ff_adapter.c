@@ -89,6 +89,7 @@ void ffAdapterParamsDefault(ffParams_t *params)
     return;
   }
   params->strategy = (uint8_t)FF_STRATEGY_FLIP_AND_FLAP;
+  params->sensor = (uint8_t)FF_SENSOR_MPU9250;
   params->approachPitch_deg = 30.0f;
   /* Level flight at 30 deg on the paper's 42 g Crazyflie 2.0: m g / cos 30
    * = 0.042 kg x 9.81 m/s^2 / 0.866 = 0.476 N (about 54,200 raw). The

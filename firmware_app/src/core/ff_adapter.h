@@ -36,6 +36,7 @@ typedef struct {
   float stuckTime_s;         /* a sensor unchanged this long is a fault [s] */
   float clipTime_s;          /* a sensor pinned at its clip limit this long is a fault [s] */
   float flapArmRate_dps;     /* flip-up rate |d(theta)/dt| that arms the flap [deg/s] */
+  uint8_t sensor;            /* FF_SENSOR_MPU9250 (default) or FF_SENSOR_BMI088, set by the firmware at run time */
 } ffParams_t;
 
 /** The paper's defaults (kp = 0.1, kd = 1.5, approach 30 deg, level: 0.476 N). */

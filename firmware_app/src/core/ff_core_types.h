@@ -17,6 +17,10 @@
 /** One unit in Q16.16. */
 #define FF_Q16_ONE 65536
 
+/* The IMU the firmware picked at run time (ffParams_t.sensor). */
+#define FF_SENSOR_MPU9250 0u /* Crazyflie 2.0 */
+#define FF_SENSOR_BMI088 1u  /* Crazyflie 2.1 */
+
 /* IMU clip limits of the CF2.0's MPU-9250 as configured by the firmware. */
 #define FF_ACC_CLIP_Q16 (16 * FF_Q16_ONE)      /* Q16.16 g, +-16 g */
 #define FF_GYRO_CLIP_Q16 (2000 * FF_Q16_ONE)   /* Q16.16 deg/s, +-2000 deg/s */

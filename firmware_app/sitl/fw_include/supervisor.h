@@ -1,4 +1,4 @@
-/* Host stand-in: the supervisor query the app uses. */
+/* Host stand-in: the supervisor queries the app uses (modules/interface/supervisor.h:70,78). */
 #ifndef FAKE_SUPERVISOR_H
 #define FAKE_SUPERVISOR_H
 
@@ -6,5 +6,7 @@
 
 /** True in the states that allow flight (ready, flying, level-out, landed). */
 bool supervisorCanFly(void);
+/** True in flying and level-out: the airborne test. */
+bool supervisorIsFlying(void);
 
 #endif

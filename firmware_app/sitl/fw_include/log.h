@@ -22,7 +22,7 @@ struct log_s {
   const void *address;
 };
 
-void fakeLogRegisterGroup(const struct log_s *entries, size_t count);
+void modelLogRegisterGroup(const struct log_s *entries, size_t count);
 
 #define LOG_ADD(TYPE, NAME, ADDRESS) { .type = (TYPE), .name = #NAME, .address = (ADDRESS) },
 
@@ -34,7 +34,7 @@ void fakeLogRegisterGroup(const struct log_s *entries, size_t count);
   }; \
   __attribute__((constructor)) static void fakeLogsRegister_##NAME(void) \
   { \
-    fakeLogRegisterGroup(fakeLogs_##NAME, sizeof(fakeLogs_##NAME) / sizeof(fakeLogs_##NAME[0])); \
+    modelLogRegisterGroup(fakeLogs_##NAME, sizeof(fakeLogs_##NAME) / sizeof(fakeLogs_##NAME[0])); \
   }
 
 #endif

@@ -47,7 +47,7 @@ float paramGetFloat(paramVarId_t varid);
 void paramSetInt(paramVarId_t varid, int valuei);
 void paramSetFloat(paramVarId_t varid, float valuef);
 
-void fakeParamRegisterGroup(const struct param_s *entries, size_t count);
+void modelParamRegisterGroup(const struct param_s *entries, size_t count);
 
 #define PARAM_ADD_WITH_CALLBACK(TYPE, NAME, ADDRESS, CALLBACK) \
   { .type = (TYPE), .name = #NAME, .address = (void *)(ADDRESS), .callback = (CALLBACK) },
@@ -62,7 +62,7 @@ void fakeParamRegisterGroup(const struct param_s *entries, size_t count);
   }; \
   __attribute__((constructor)) static void fakeParamsRegister_##NAME(void) \
   { \
-    fakeParamRegisterGroup(fakeParams_##NAME, sizeof(fakeParams_##NAME) / sizeof(fakeParams_##NAME[0])); \
+    modelParamRegisterGroup(fakeParams_##NAME, sizeof(fakeParams_##NAME) / sizeof(fakeParams_##NAME[0])); \
   }
 
 #endif

@@ -1,6 +1,8 @@
-/* Host stand-in: the commander calls the app uses. */
+/* Host stand-in: the commander calls the app uses (modules/interface/commander.h:35-53). */
 #ifndef FAKE_COMMANDER_H
 #define FAKE_COMMANDER_H
+
+#include <stdint.h>
 
 #include "stabilizer_types.h"
 
@@ -14,5 +16,7 @@
 void commanderSetSetpoint(setpoint_t *setpoint, int priority);
 void commanderRelaxPriority(void);
 int commanderGetActivePriority(void);
+/** Ticks (ms) since the setpoint the stabilizer last read was written. */
+uint32_t commanderGetInactivityTime(void);
 
 #endif

@@ -1,0 +1,44 @@
+"""`flipflap sitl SCENARIO.json [--json]`: the app's firmware C on the host at 1 kHz, against models of the firmware.
+
+The scenario (docs/safety.md) sets the vehicle's state at t = 0 (supervisor, controller, a streaming
+client, motorPowerSet, the IMU), params, and timed events (param writes, IMU readings, high-level
+commands, client setpoints). The output says whether go was refused and why, the core's phases,
+the motor commands every 10 ms and when and why the maneuver ended.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario file (JSON; see docs/safety.md)")
+    parser.add_argument("--json", action="store_true", help="print the whole outcome as JSON")
+
+
+def _summary(path: Path, outcome: dict[str, Any]) -> str:
+    lines = [f"{path}: refused: {outcome['refused'] or 'no'}"]
+    lines += [f"  {p['t_s']:7.3f} s  {p['phase']}" for p in outcome["phases"]]
+    end = outcome["end"]
+    if end is None:
+        lines.append("  the maneuver did not end")
+    else:
+        abort = f" ({outcome['abort']})" if outcome["abort"] else ""
+        lines.append(f"  ended at {end['t_s']:.3f} s in {end['phase']}: {end['reason']}{abort}")
+    peak = max((max(row[1:]) for row in outcome["motors"]), default=0)
+    last = outcome["motors"][-1] if outcome["motors"] else None
+    lines.append(f"  motors: peak {peak}, at {last[0]:.2f} s {last[1:]}" if last else "  motors: none")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    # Deferred: loading the runner compiles the firmware layer at first use (`sitl -h` needs no compiler).
+    from host_tools.sitl import run as sitl_run
+    from host_tools.sitl import scenario
+
+    outcome = sitl_run.run(scenario.load(args.scenario))
+    print(json.dumps(outcome) if args.json else _summary(args.scenario, outcome))
+    return 0

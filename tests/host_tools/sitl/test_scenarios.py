@@ -1,0 +1,151 @@
+"""`flipflap sitl`: the app's firmware C at 1 kHz against the firmware models, one scenario per defect of issue 20.
+
+Each scenario file in firmware_app/scenarios is run as a user runs it; the old layer (before the
+start checks, the hand-backs and the level hold) fails these: it started on the floor, with another
+controller, under a streaming client and with motorPowerSet on, cut the motors on a missed wall, on a
+client setpoint and on a high-level land in the approach, and ended a long flip as "stop".
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from host_tools import names
+from host_tools.cbuild import CompilerMissingError
+
+ROOT = Path(__file__).resolve().parents[3]
+SCENARIOS = ROOT / "firmware_app" / "scenarios"
+
+
+def sitl(name: str) -> dict[str, Any]:
+    from host_tools.sitl import run, scenario
+
+    try:
+        return run.run(scenario.load(SCENARIOS / name))
+    except CompilerMissingError as exc:
+        pytest.skip(f"no C compiler to build the sitl extension: {exc}")
+
+
+def motors_at(outcome: dict[str, Any], t_s: float) -> list[int]:
+    return next(row[1:] for row in outcome["motors"] if row[0] >= t_s - 1e-9)
+
+
+def test_that_the_output_has_exactly_the_issues_keys_and_a_motor_row_every_10_ms() -> None:
+    out = sitl("perch.json")
+    assert {"refused", "phases", "motors", "end"} <= set(out)
+    assert all(set(p) == {"t_s", "phase"} and p["phase"] in names.PHASES for p in out["phases"])
+    assert set(out["end"]) == {"t_s", "phase", "reason"}
+    times = [row[0] for row in out["motors"]]
+    assert len(times) == 401 and times[0] == 0.0 and times[-1] == pytest.approx(4.0)
+    assert all(len(row) == 5 and all(0 <= m <= 65535 for m in row[1:]) for row in out["motors"])
+
+
+def test_that_a_wall_hit_perches_through_flip_and_flap_with_motors_off_at_the_end() -> None:
+    out = sitl("perch.json")
+    assert [p["phase"] for p in out["phases"]] == ["idle", "approach", "impact", "flip", "flap", "perched"]
+    assert out["end"]["reason"] == "perched"
+    assert motors_at(out, 3.9) == [0, 0, 0, 0]
+
+
+@pytest.mark.parametrize("name, reason", [
+    ("on_the_floor.json", "not_flying"),
+    ("other_controller.json", "controller"),
+    ("client_streaming.json", "client_streaming"),
+    ("motor_power_set.json", "motor_power_set"),
+    ("brushless.json", "platform"),
+])
+def test_that_an_unsafe_start_is_refused_with_its_reason_and_never_flies_the_approach(name: str, reason: str) -> None:
+    out = sitl(name)
+    assert out["refused"] == reason
+    assert [p["phase"] for p in out["phases"]] == ["idle"]
+    assert out["end"] is None
+    assert any("start refused" in line for line in out["console"])
+
+
+def test_that_bench_mode_starts_on_the_floor_and_says_so() -> None:
+    out = sitl("bench.json")
+    assert out["refused"] is None
+    assert "approach" in [p["phase"] for p in out["phases"]]
+    assert any("BENCH MODE" in line for line in out["console"])
+
+
+def test_that_a_missed_wall_ends_level_and_powered_for_a_second_then_the_planner_lands_it() -> None:
+    out = sitl("missed_wall.json")
+    assert out["end"]["reason"] == "missed_wall"
+    t_end = out["end"]["t_s"]
+    assert t_end <= 0.3 + 1.5 + 0.05  # the pre-feed, then at most the 1.5 s default approach
+    held = [row for row in out["motors"] if t_end < row[0] <= t_end + 1.0]
+    assert held and all(min(row[1:]) > 40000 for row in held)  # hover thrust, never motors off in the air
+    assert any("landing with the high-level planner" in line for line in out["console"])
+
+
+@pytest.mark.parametrize("name, reason", [("client_takes_over.json", "client"), ("land_in_approach.json", "highlevel")])
+def test_that_a_command_in_the_approach_takes_effect_without_a_motor_drop(name: str, reason: str) -> None:
+    out = sitl(name)
+    assert out["end"]["reason"] == reason
+    after = [row for row in out["motors"] if 0.55 <= row[0] <= 1.2]
+    assert all(min(row[1:]) > 40000 for row in after)
+
+
+def test_that_a_land_past_the_approach_stops_with_motors_off_and_is_dropped() -> None:
+    out = sitl("land_in_flip.json")
+    assert out["end"]["reason"] == "highlevel" and out["end"]["phase"] == "abort"
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 1.01)
+
+
+def test_that_a_controller_switched_in_the_flip_flies_nothing() -> None:
+    out = sitl("controller_switch_in_flip.json")
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 0.92)
+
+
+def test_that_letting_go_of_the_wall_ends_as_free_fall() -> None:
+    out = sitl("free_fall.json")
+    assert out["end"]["reason"] == "free_fall"
+
+
+def test_that_the_supervisors_own_landed_and_reset_end_a_long_flip_with_the_real_reason() -> None:
+    out = sitl("long_flip.json")
+    assert out["end"]["reason"] == "supervisor"
+    # motors off from 0.91 s: Flying -> Landed after 2 s, Landed -> Reset after 3 s more (supervisor.c)
+    assert 0.9 + 2.0 + 3.0 <= out["end"]["t_s"] <= 0.9 + 2.0 + 3.0 + 0.1
+
+
+def test_that_the_pid_mode_change_happens_in_the_level_prefeed_not_at_the_start() -> None:
+    out = sitl("perch.json")
+    start = next(p["t_s"] for p in out["phases"] if p["phase"] == "approach")
+    # position-mode hover -> level attitude at go: the one reset, 0.3 s before the approach
+    assert out["pid_resets"] >= 1 and out["pid_reset_t_s"] <= start - 0.29
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "host_tools.cli.commands", "sitl", *args],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+
+
+def test_that_the_cli_prints_the_outcome_as_json(tmp_path: Path) -> None:
+    done = run_cli(str(SCENARIOS / "on_the_floor.json"), "--json")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["refused"] == "not_flying"
+
+
+@pytest.mark.parametrize("text, message", [
+    ('{"vehicle": {"controler": "pid"}}', "unknown key 'controler'"),
+    ('{"vehicle": {"controller": "px4"}}', "vehicle.controller: 'px4' is not one of"),
+    ('{"events": [{"t_s": 1.0, "hl": "jump"}]}', "events[0].hl: 'jump' is not one of"),
+    ('{"events": [{"t_s": 9.0, "hl": "land"}], "until_s": 2.0}', "events[0].t_s: 9.0 is outside [0, 2]"),
+    ('{"events": [{"t_s": 0.0, "param": {"flipflap.nope": 1}}]}', "no param 'flipflap.nope'"),
+    ('{"events": [', "invalid JSON"),
+])
+def test_that_a_bad_scenario_is_one_line_naming_the_field_and_exit_2(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    done = run_cli(str(path))
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and str(path) in lines[0], done.stderr
