@@ -28,9 +28,17 @@ def _summary(path: Path, outcome: dict[str, Any]) -> str:
     else:
         abort = f" ({outcome['abort']})" if outcome["abort"] else ""
         lines.append(f"  ended at {end['t_s']:.3f} s in {end['phase']}: {end['reason']}{abort}")
-    peak = max((max(row[1:]) for row in outcome["motors"]), default=0)
-    last = outcome["motors"][-1] if outcome["motors"] else None
-    lines.append(f"  motors: peak {peak}, at {last[0]:.2f} s {last[1:]}" if last else "  motors: none")
+    rows = outcome["motors"]
+    if end is not None:
+        after = [row for row in rows if row[0] > end["t_s"]]
+        off = next((row[0] for row in after if not any(row[1:])), None)
+        powered = [min(row[1:]) for row in after if off is None or row[0] < off]
+        lines.append(f"  after the end: motors off from {off:.2f} s" if off is not None else
+                     "  after the end: motors on to the end of the run")
+        if powered:
+            lines.append(f"  after the end, before that: each motor at {min(powered)} or more")
+    peak = max((max(row[1:]) for row in rows), default=0)
+    lines.append(f"  motors: peak {peak}, at {rows[-1][0]:.2f} s {rows[-1][1:]}" if rows else "  motors: none")
     return "\n".join(lines)
 
 
