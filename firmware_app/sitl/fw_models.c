@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "autoconf.h"
 #include "FreeRTOS.h"
 #include "task.h"
 #include "commander.h"

@@ -4,6 +4,8 @@
  */
 #include <string.h>
 
+#include "autoconf.h"
+
 #include "commander.h"
 #include "controller.h"
 #include "ff_adapter.h"

@@ -6,6 +6,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "autoconf.h"  // CONFIG_CONTROLLER_OOT: controller.h declares ControllerTypeOot only under it
 #include "app.h"
 #include "FreeRTOS.h"
 #include "task.h"

@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "autoconf.h"
 #include "commander.h"
 #include "controller.h"
 #include "fw_models.h"

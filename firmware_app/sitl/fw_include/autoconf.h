@@ -5,5 +5,7 @@
 
 #define CONFIG_SENSORS_BMI088_BMP3XX 1
 #define CONFIG_SENSORS_MPU9250_LPS25H 1
+/* the app's app-config */
+#define CONFIG_CONTROLLER_OOT 1
 
 #endif

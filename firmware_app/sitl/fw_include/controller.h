@@ -1,5 +1,6 @@
 /* Host stand-in: controller selection and the out-of-tree controller hooks
- * (modules/interface/controller/controller.h:31-58, CONFIG_CONTROLLER_OOT). */
+ * (modules/interface/controller/controller.h:31-58). As there, ControllerTypeOot exists only
+ * under CONFIG_CONTROLLER_OOT, which a user includes autoconf.h for. */
 #ifndef FAKE_CONTROLLER_H
 #define FAKE_CONTROLLER_H
 
@@ -12,7 +13,9 @@ typedef enum {
   ControllerTypeINDI,
   ControllerTypeBrescianini,
   ControllerTypeLee,
+#ifdef CONFIG_CONTROLLER_OOT
   ControllerTypeOot,
+#endif
   ControllerType_COUNT,
 } ControllerType;
 
