@@ -16,6 +16,7 @@
 #include "autoconf.h"
 #include "commander.h"
 #include "controller.h"
+#include "supervisor.h"
 #include "fw_models.h"
 #include "ff_adapter.h"
 #include "flipflap_app.h"
@@ -1081,6 +1082,68 @@ static void test_that_past_the_approach_the_commander_holds_a_harmless_setpoint(
   }
 }
 
+
+/* ---- the models themselves, against the firmware's behaviour at 2a18fc29 ---- */
+
+static void test_that_the_supervisor_model_lands_after_2_s_without_thrust_and_resets_3_s_later(void)
+{
+  modelReset();
+  controllerOutOfTreeInit();
+  flipflapAppInit();
+  model.planner = MODEL_PLANNER_IDLE; /* the planner's null setpoint: motors off */
+  modelRunMs(1900);
+  CHECK(model.supState == MODEL_SUP_FLYING && supervisorIsFlying());
+  modelRunMs(200);
+  CHECK(model.supState == MODEL_SUP_LANDED && !supervisorIsFlying() && supervisorCanFly());
+  modelRunMs(2900);
+  CHECK(model.supState == MODEL_SUP_LANDED);
+  modelRunMs(200);
+  /* Landed -> Reset -> PreFlChecksNotPassed -> Passed (auto-arm) -> Arming -> ReadyToFly, 40 ms each */
+  CHECK(model.supState != MODEL_SUP_LANDED);
+  modelRunMs(200);
+  CHECK(model.supState == MODEL_SUP_READY_TO_FLY && supervisorCanFly() && !supervisorIsFlying());
+}
+
+static void test_that_the_supervisor_model_levels_out_a_stale_setpoint_and_locks_after_2_s(void)
+{
+  modelReset();
+  controllerOutOfTreeInit();
+  flipflapAppInit();
+  model.planner = MODEL_PLANNER_DISABLED; /* nothing refreshes the planner's last hover setpoint */
+  modelRunMs(450);
+  CHECK(model.supState == MODEL_SUP_FLYING);
+  modelRunMs(100);
+  CHECK(model.supState == MODEL_SUP_LEVEL_OUT && supervisorIsFlying());
+  modelRunMs(1600);
+  CHECK(model.supState == MODEL_SUP_LOCKED && !supervisorCanFly() && modelMotorsOff());
+}
+
+static void test_that_the_planner_model_takes_off_only_from_idle_and_lands_from_disabled(void)
+{
+  modelReset();
+  model.planner = MODEL_PLANNER_DISABLED;
+  CHECK(modelHighLevel(MODEL_HL_TAKEOFF) != 0);
+  CHECK(modelHighLevel(MODEL_HL_LAND) == 0 && model.planner == MODEL_PLANNER_LANDING);
+  CHECK(modelHighLevel(MODEL_HL_LAND) != 0); /* already landing */
+  CHECK(modelHighLevel(MODEL_HL_STOP) == 0 && model.planner == MODEL_PLANNER_IDLE);
+  CHECK(modelHighLevel(MODEL_HL_TAKEOFF) == 0 && model.planner == MODEL_PLANNER_FLYING);
+  /* a client setpoint above its priority stops it (commander.c:86-89) */
+  clientHover(30000.0f);
+  CHECK(model.planner == MODEL_PLANNER_IDLE);
+}
+
+static void test_that_motor_power_set_overrides_even_the_supervisors_stop(void)
+{
+  modelReset();
+  controllerOutOfTreeInit();
+  flipflapAppInit();
+  modelSupervisorSet(MODEL_SUP_LOCKED);
+  CHECK(modelParamWrite("motorPowerSet", "m1", 1234));
+  CHECK(modelParamWrite("motorPowerSet", "enable", 2));
+  modelRunMs(5);
+  CHECK(model.motors[0] == 1234u && model.motors[3] == 1234u);
+}
+
 typedef struct {
   const char *name;
   void (*fn)(void);
@@ -1130,6 +1193,10 @@ static const testCase_t tests[] = {
   TEST(test_that_a_high_level_land_in_the_approach_hands_the_vehicle_to_the_planner),
   TEST(test_that_the_pid_mode_change_happens_in_the_level_prefeed_before_the_start),
   TEST(test_that_past_the_approach_the_commander_holds_a_harmless_setpoint),
+  TEST(test_that_the_supervisor_model_lands_after_2_s_without_thrust_and_resets_3_s_later),
+  TEST(test_that_the_supervisor_model_levels_out_a_stale_setpoint_and_locks_after_2_s),
+  TEST(test_that_the_planner_model_takes_off_only_from_idle_and_lands_from_disabled),
+  TEST(test_that_motor_power_set_overrides_even_the_supervisors_stop),
   TEST(test_that_a_maneuver_across_the_step_counter_wrap_runs_on),
   TEST(test_that_the_tracked_pitch_follows_real_time_at_950_and_1050_hz_imu_rates),
 };
