@@ -1,9 +1,12 @@
 """`flipflap sitl`: the app's firmware C at 1 kHz against the firmware models, one scenario per defect of issue 20.
 
-Each scenario file in firmware_app/scenarios is run as a user runs it; the old layer (before the
-start checks, the hand-backs and the level hold) fails these: it started on the floor, with another
-controller, under a streaming client and with motorPowerSet on, cut the motors on a missed wall, on a
-client setpoint and on a high-level land in the approach, and ended a long flip as "stop".
+Each scenario file in firmware_app/scenarios is run as a user runs it. The old layer (before the
+start checks, the hand-backs and the level hold), run once by hand on the same models, fails these:
+it started on the floor and with motorPowerSet on; with the PID selected it cut the motors in the air
+after 100 ms; it cut them on a streaming client, on a client setpoint in the approach and at a missed
+wall's 4 s timeout; it ignored a high-level land in the approach; a controller switched to in the flip
+drove the motors for 60 ms; a free fall in the flip never ended it; a long flip ended as an abort
+(stop) 5 s after the motors went off, not as the supervisor's; the PID's mode change fell on the START.
 """
 
 from __future__ import annotations
