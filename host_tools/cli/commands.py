@@ -37,6 +37,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("model", "host_tools.cli.model", "evaluate the simplified model (zero-ke state)"),
     ("sweep", "host_tools.cli.sweep", "Monte Carlo sweep of the perching envelope"),
     ("tune", "host_tools.cli.tune", "search gains for the highest reliable perch speed"),
+    ("plan", "host_tools.cli.plan", "predict the approach a setting flies, or the setting for a wanted speed"),
+    ("calibrate", "host_tools.cli.calibrate", "measure a vehicle profile from its own logs"),
 )
 
 

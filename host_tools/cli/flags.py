@@ -11,6 +11,7 @@ import re
 from typing import Mapping
 
 from host_tools.errors import UsageError
+from sim_harness.vehicles.profile import BUILTINS, DEFAULT_VEHICLE
 
 #: TrialConfig and CoreParams fields -> the option of `sim` that sets them.
 SIM_FLAGS: dict[str, str] = {
@@ -55,3 +56,10 @@ def flag_error(exc: UsageError, flags: Mapping[str, str]) -> UsageError:
         text = flags[m.group(1)] + text[m.end():]
     # a field named inside the sentence: only the ones no English word shares (they hold a "_")
     return UsageError(re.sub(r"\b\w+_\w+\b", lambda w: flags.get(w.group(0), w.group(0)), text))
+
+
+def add_vehicle_argument(parser) -> None:
+    """`--vehicle NAME|FILE`: the vehicle profile a command simulates or judges against (docs/vehicles.md)."""
+    parser.add_argument("--vehicle", default=DEFAULT_VEHICLE, metavar="NAME|FILE",
+                        help=f"vehicle profile: {' | '.join(BUILTINS)} or a profile file (TOML; "
+                             f"`flipflap calibrate -o` writes one) (default {DEFAULT_VEHICLE})")
