@@ -101,6 +101,18 @@ FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("pm.vbat", "FLOAT", "V", "battery voltage"),
 )
 
+# Stock controller log variables that `calibrate` reads where no motor.m* or acc.z is logged
+# (Bitcraze's tools/param_est flight logs; crazyflie-firmware controller_pid.c:151,158: the
+# controller's control->thrust and the filtered sensors->acc.z).
+CALIBRATION_LOGS: tuple[Var, ...] = (
+    Var("controller.cmd_thrust", "FLOAT", "", "controller's collective thrust command, PWM scale 0..65535"),
+    Var("controller.accelz", "FLOAT", "g", "body z specific force as the controller reads it"),
+)
+#: The signals calibrate takes as the motors' collective command and the body-z specific force,
+#: in order of preference.
+COMMAND_SIGNALS: tuple[str, ...] = ("motor.m1", "controller.cmd_thrust")
+ACC_Z_SIGNALS: tuple[str, ...] = ("acc.z", "controller.accelz")
+
 # Simulation-only truth signals (group "sim"), written beside the firmware
 # names so a simulated trial carries what no flight log can.
 SIM_LOGS: tuple[Var, ...] = (

@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
 
-from host_tools.cli.flags import SIM_FLAGS, flag_error
+from host_tools.cli.flags import SIM_FLAGS, add_vehicle_argument, flag_error
 from host_tools.cli.outdir import writable_dir
 from host_tools.errors import UsageError
 from host_tools.logs import logio
@@ -36,7 +36,10 @@ from host_tools.plots import animation
 from host_tools.plots import flight as plots
 from host_tools.plots.poses import pose_strip
 from host_tools.plots.track import track_from_log
+from sim_harness.sensors.motors import resolve_thrust_map
 from sim_harness.trial.config import TrialConfig
+from sim_harness.vehicles.apply import trial_overrides
+from sim_harness.vehicles.profile import load_vehicle
 
 
 def _trial_defaults() -> SimpleNamespace:
@@ -61,8 +64,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--foot-mu", type=float, default=None, dest="foot_mu", metavar="MU",
                         help="Coulomb friction coefficient of the magnet foot on the wall (dimensionless, 0-10, "
                              "or inf: no limit, the paper's hypothesis; default: the airframe's, inf)")
-    parser.add_argument("--airframe", default=d.airframe,
-                        help=f"parameter set: paper | crazyflie42 (default {d.airframe})")
+    parser.add_argument("--airframe", default=None,
+                        help=f"parameter set: paper | crazyflie42 (default: the vehicle's, {d.airframe} for cf20)")
     parser.add_argument("--contact-law", default=d.contact_law, dest="contact_law",
                         help=f"held | printed (default {d.contact_law})")
     parser.add_argument("--tie", default=d.tie,
@@ -70,8 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"bending, about 0.017 N m/rad) (default {d.tie})")
     parser.add_argument("--thrust-map", default=d.thrust_map, dest="thrust_map",
                         help=f"app-config | linear | foerster (default {d.thrust_map})")
-    parser.add_argument("--motor-tau", type=float, default=d.motor_tau_s, dest="motor_tau",
-                        help=f"motor lag [s] (default {d.motor_tau_s:g})")
+    parser.add_argument("--motor-tau", type=float, default=None, dest="motor_tau",
+                        help=f"motor lag [s] (default: the vehicle's, {d.motor_tau_s:g} for cf20)")
+    add_vehicle_argument(parser)
     parser.add_argument("--thigh-k", type=float, default=None, dest="thigh_k",
                         help="the thigh's axial spring [N/m] (default: rigid, as the paper's multilink chain; "
                              "paper Table IV's leg springs: 20, 15, 10)")
@@ -117,18 +121,30 @@ def _build_configs(args: argparse.Namespace):
         core_kw["approachPitch_deg"] = args.pitch
     core = CoreParams(**core_kw)
     config_from_params(core)  # one line naming a bad gain, before anything runs
+    vehicle = vehicle_overrides(args.vehicle, core.approachThrust_N, args.thrust_map)
     configs = []
     for s in _strategies(args.strategy):
         cfg = TrialConfig(
             model=args.model, strategy=s, v0_mps=args.v0, wall_alpha_deg=args.wall, core=replace(core, strategy=s),
             seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
-            adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_s=args.motor_tau, duration_s=args.duration,
-            airframe=args.airframe, contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
+            adhesion_N=args.adhesion, foot_mu=args.foot_mu, duration_s=args.duration,
+            contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
             thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
+            **{**vehicle, **({"airframe": args.airframe} if args.airframe is not None else {}),
+               **({"motor_tau_s": args.motor_tau} if args.motor_tau is not None else {})},
         )
         cfg.validate()
         configs.append(cfg)
     return configs
+
+
+def vehicle_overrides(vehicle: str, approach_thrust_N: float, thrust_map: str) -> dict:
+    """The TrialConfig fields --vehicle sets (sim_harness.vehicles.apply.trial_overrides), its name
+    included; the flags a user gives beat them."""
+    from sim_harness.core.binding import lib  # deferred with the binding (see build_configs)
+
+    cmd = float(lib.ffAdapterThrustCommandFromN(approach_thrust_N))
+    return {"vehicle": vehicle, **trial_overrides(load_vehicle(vehicle), cmd, resolve_thrust_map(thrust_map))}
 
 
 def _owned(out: Path) -> list[Path]:

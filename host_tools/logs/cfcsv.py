@@ -19,6 +19,8 @@ from host_tools.errors import LogFormatError
 from host_tools.logs.flightlog import Block, FlightLog
 
 TIMESTAMP_COLUMN = "Timestamp"
+#: The same clock under the name Bitcraze's uSD-to-CSV tools give it (tools/param_est's data_*.csv).
+TICK_COLUMN = "tick"
 #: cfclient's radio log timestamp is a 24-bit millisecond tick.
 TICK_WRAP_MS = 1 << 24
 
@@ -27,7 +29,8 @@ _CFCLIENT_STEM = re.compile(r"^(?P<block>.+?)-\d{8}T\d{2}-\d{2}-\d{2}$")
 
 
 def looks_like_csv(head: bytes) -> bool:
-    return head.lstrip(b"\xef\xbb\xbf").startswith(TIMESTAMP_COLUMN.encode() + b",")
+    head = head.lstrip(b"\xef\xbb\xbf")
+    return any(head.startswith(c.encode() + b",") for c in (TIMESTAMP_COLUMN, TICK_COLUMN))
 
 
 def block_name_for(path: Path) -> str:
@@ -58,7 +61,7 @@ def parse_csv(path: Path, warn: list[str] | None = None) -> tuple[list[str], np.
     text = raw.decode("utf-8-sig", errors="replace")
     header, _, body = text.partition("\n")
     cols = [c.strip() for c in header.strip().split(",")]
-    if not cols or cols[0] != TIMESTAMP_COLUMN:
+    if not cols or cols[0] not in (TIMESTAMP_COLUMN, TICK_COLUMN):
         raise LogFormatError(str(path), 0, f"not a cfclient log CSV: header must start with '{TIMESTAMP_COLUMN},'")
     names = cols[1:]
     if any(not n for n in names) or len(set(names)) != len(names):

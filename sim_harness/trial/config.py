@@ -15,6 +15,7 @@ from host_tools.errors import UsageError
 from host_tools.names import STRATEGIES
 from sim_harness.plants.airframe import AIRFRAMES, FOOT_MU_MAX, THIGH_B_RANGE_NS_PER_M, THIGH_K_RANGE_N_PER_M
 from sim_harness.plants.params_paper import TABLE_IV
+from sim_harness.vehicles.profile import DEFAULT_VEHICLE, load_vehicle
 
 if TYPE_CHECKING:  # pragma: no cover
     from sim_harness.core.binding import CoreParams
@@ -77,6 +78,9 @@ class TrialConfig:
     thrust_map: str = "app-config"
     simplified_variant: str = "consistent"  # model="simplified": "consistent" | "paper" (Eqs. 1-2 as printed)
     approach_s: float = 0.8  # free flight from the start command to the foot's contact (> core.armDelay_s)
+    # The vehicle profile (sim_harness/vehicles: a built-in name or a file): its IMU flies here; its
+    # airframe, motors and thrust map come in through vehicles.apply.trial_overrides.
+    vehicle: str = DEFAULT_VEHICLE
 
     def validate(self) -> None:
         """Raise UsageError naming the first bad field and its allowed range."""
@@ -131,6 +135,7 @@ class TrialConfig:
             raise UsageError(f"thrust_map must be 'app-config', 'linear' or 'foerster', got {self.thrust_map!r}")
         if self.airframe not in AIRFRAMES:
             raise UsageError(f"airframe must be one of {', '.join(sorted(AIRFRAMES))}, got {self.airframe!r}")
+        load_vehicle(self.vehicle)  # a missing or bad profile is one line naming its file and field
 
 
 def _check_range(name: str, value: Any, lo: float, hi: float, unit: str) -> None:

@@ -44,6 +44,8 @@ from sim_harness.sensors import motors as motor_model
 from sim_harness.trial.outcome import classify, sliding_at_end
 from sim_harness.trial.result import TrialResult, config_json
 from sim_harness.trial.simlog import build_log, chain_points, pivot_points
+from sim_harness.vehicles.apply import imu_params
+from sim_harness.vehicles.profile import load_vehicle
 
 if TYPE_CHECKING:  # pragma: no cover
     from sim_harness.trial.config import TrialConfig
@@ -118,10 +120,11 @@ def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
     return replace(af, joints=(*af.joints[:2], j3, af.joints[3]))
 
 
-def _imu_config(seed: int, bias_scale: float, noise_scale: float) -> tuple[np.random.Generator, object]:
-    """The trial's RNG and its IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
+def _imu_config(seed: int, bias_scale: float, noise_scale: float,
+                vehicle: str) -> tuple[np.random.Generator, object]:
+    """The trial's RNG and its vehicle's IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
     rng = np.random.default_rng(seed)
-    ip = imu_model.ImuParams()
+    ip = imu_params(load_vehicle(vehicle))
     acc_b, gyro_b = imu_model.draw_biases(ip, rng, bias_scale)
     imu_cfg = ffi.new("ffsimImuConfig_t *")
     imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, noise_scale)
@@ -139,7 +142,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
     core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg)
     core = Core(core_params)
 
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
 
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     loop_cfg.dtCoarse_s, loop_cfg.dtFine_s = dt_coarse_s, dt_fine_s
@@ -257,7 +260,7 @@ def _result(cfg: "TrialConfig", raw: RawRun, record: bool, model: str) -> TrialR
     log = None
     if record:
         meta = {"config": config_json(cfg), "outcome": outcome, "reason": reason, "metrics": dict(metrics),
-                "airframe": raw.airframe.name, "model": model}
+                "airframe": raw.airframe.name, "model": model, "vehicle": load_vehicle(cfg.vehicle).to_json()}
         if model == "multilink":
             chain, meta["chain"] = chain_points(raw.rec, lib, raw.params)
         else:
@@ -344,7 +347,7 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
                     k_k_Npm=k * s, b_k_Nspm=b * s)
     af = _cfg_airframe(cfg)
     core = Core(replace(cfg.core, strategy=cfg.strategy))
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
     sim = ffi.new("ffsimSimpLoop_t *")

@@ -13,6 +13,10 @@ PROJECT_ROOT = Path(__file__).resolve().parents[2]
 #: ../shared/usdlog-fixtures beside the project root.
 FIXTURES_ENV = "FLIPFLAP_FIXTURES"
 FIXTURES = Path(os.environ.get(FIXTURES_ENV) or PROJECT_ROOT / ".." / "shared" / "usdlog-fixtures")
+#: The real 500 Hz flight (Bitcraze's tools/param_est/data_1901.csv, not part of the repository): the
+#: file named by FLIPFLAP_FLIGHT_CSV, else ../shared/flight-csv/data_1901.csv beside the project root.
+FLIGHT_CSV_ENV = "FLIPFLAP_FLIGHT_CSV"
+FLIGHT_CSV = Path(os.environ.get(FLIGHT_CSV_ENV) or PROJECT_ROOT / ".." / "shared" / "flight-csv" / "data_1901.csv")
 
 # Every descriptor type, an id > 255 and fixedFrequency (0xFFFF).
 ALL_TYPES = (
@@ -40,6 +44,12 @@ def all_type_records(version: int = 2, n: int = 40) -> list[tuple[int, int, tupl
         if i % 13 == 0:
             recs.append((9, t + 4, ()))
     return recs
+
+
+def flight_csv() -> Path:
+    if not FLIGHT_CSV.is_file():
+        pytest.skip(f"real flight CSV {FLIGHT_CSV} not found (set {FLIGHT_CSV_ENV} to the file)")
+    return FLIGHT_CSV
 
 
 def fixture(name: str) -> Path:

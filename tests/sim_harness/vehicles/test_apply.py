@@ -1,0 +1,65 @@
+"""A profile onto the simulation: cf20 changes nothing, cf21 and a user's file fly and are recorded."""
+
+from __future__ import annotations
+
+from dataclasses import MISSING, fields
+
+import pytest
+
+from host_tools.cli.commands import main
+from host_tools.thrust import foerster_thrust_N
+from sim_harness.sensors.imu import ImuParams
+from sim_harness.trial.config import TrialConfig
+from sim_harness.vehicles.apply import imu_params, raw_thrust_scale, trial_overrides
+from sim_harness.vehicles.profile import load_vehicle
+from sim_harness.vehicles.thrust import motor_thrust_N
+
+DEFAULTS = {f.name: f.default for f in fields(TrialConfig) if f.default is not MISSING}
+
+
+def test_that_cf20_sets_the_trial_defaults_so_the_default_vehicle_changes_nothing():
+    p = load_vehicle("cf20")
+    for thrust_map in ("foerster", "linear"):
+        over = trial_overrides(p, 54000.0, thrust_map)
+        assert over == {"airframe": DEFAULTS["airframe"], "motor_tau_s": DEFAULTS["motor_tau_s"], "thrust_scale": 1.0}
+    assert imu_params(p) == ImuParams()
+    assert DEFAULTS["vehicle"] == "cf20"
+
+
+def test_that_cf21_flies_its_bmi088_ranges_and_noise():
+    ip = imu_params(load_vehicle("cf21"))
+    assert ip.acc_clip_g == 24.0 and ip.acc_hw_hz == 145.0 and ip.gyro_hw_hz == 116.0
+    assert ip.acc_noise_density_g == 175e-6 and ip.gyro_noise_density_dps == 0.014
+
+
+@pytest.mark.parametrize("cmd", [30000.0, 54000.0])
+def test_that_the_raw_scale_makes_the_sims_map_agree_with_the_profiles_at_the_approach_command(cmd):
+    p = load_vehicle("cf21")
+    s = raw_thrust_scale(p, cmd)
+    assert s * foerster_thrust_N(cmd) == pytest.approx(motor_thrust_N(p.motors, cmd, "raw", 3.7), rel=1e-12)
+
+
+def test_that_a_trial_records_the_vehicle_it_flew():
+    from sim_harness.trial.run import run_trial  # deferred: compiles the core
+
+    res = run_trial(TrialConfig(vehicle="cf21", duration_s=1.2, **trial_overrides(load_vehicle("cf21"), 54000.0, "foerster")))
+    meta = res.log.meta["vehicle"]
+    assert meta["name"] == "cf21" and meta["imu"]["model"]["value"] == "bmi088"
+    assert res.config.vehicle == "cf21"
+
+
+def test_that_sim_flies_a_users_profile_file_with_its_measured_motor_lag(tmp_path, capsys):
+    f = tmp_path / "mine.toml"
+    f.write_text('[vehicle]\nname = "mine"\nbase = "cf21"\n[motors]\n'
+                 'tau_up_s = { value = 0.07, source = "calibrate: data_1901.csv t=2-30 s" }\n')
+    assert main(["sim", "--vehicle", str(f), "--strategy", "flip-and-flap", "--duration", "1.2", "--json"]) == 0
+    import json
+
+    trial = json.loads(capsys.readouterr().out)["trials"][0]
+    assert trial["config"]["vehicle"] == str(f) and trial["config"]["motor_tau_s"] == 0.07
+
+
+def test_that_sim_with_a_missing_profile_is_one_line(capsys):
+    assert main(["sim", "--vehicle", "nope.toml"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--vehicle nope.toml" in err[0]
