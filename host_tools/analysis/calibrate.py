@@ -159,12 +159,22 @@ def imu_at_rest(log: FlightLog, name: str) -> list[Estimate]:
     if rest is None:
         return []
     m = (t >= rest[0]) & (t <= rest[1])
+
+    def own(sensor: str) -> list[np.ndarray]:
+        # each axis on its own samples inside the stretch: an interpolated copy would be smoothed
+        out = []
+        for a in "xyz":
+            ts, v = log.signal(f"{sensor}.{a}")
+            out.append(v[(ts >= rest[0]) & (ts <= rest[1])])
+        return out
+
     out = []
-    for key, data, unit in (("acc_noise_g", acc[m], "g"), ("gyro_noise_dps", gyro[m], "deg/s")):
-        pairs = [_std_with_sigma(data[:, i]) for i in range(3)]
+    gyro_own = own("gyro")
+    for key, axes, unit in (("acc_noise_g", own("acc"), "g"), ("gyro_noise_dps", gyro_own, "deg/s")):
+        pairs = [_std_with_sigma(x) for x in axes]
         out.append(Estimate(key, tuple(p[0] for p in pairs), tuple(p[1] for p in pairs), unit, rest, name,
                             "standard deviation per axis at rest, linear drift removed"))
-    pairs = [_mean_with_sigma(gyro[m][:, i]) for i in range(3)]
+    pairs = [_mean_with_sigma(x) for x in gyro_own]
     out.append(Estimate("gyro_bias_dps", tuple(p[0] for p in pairs), tuple(p[1] for p in pairs), "deg/s", rest, name,
                         "mean rate per axis at rest (after the firmware's own bias removal)"))
     norm = np.linalg.norm(acc[m], axis=1)

@@ -22,6 +22,7 @@ from host_tools.logs.logio import read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
 from host_tools.analysis.segment import PHASE_EVENT_NAMES
+from sim_harness.vehicles.evidence import evidence_line, imu_evidence
 
 MAX_EVENTS_SHOWN = 20
 
@@ -105,8 +106,9 @@ def summary(path: str, log: FlightLog) -> dict[str, Any]:
 def _info(args: argparse.Namespace) -> int:
     (log,) = load_logs([args.file], args.ignore_crc, "flipflap log info")
     s = summary(args.file, log)
+    evidence = imu_evidence(log, Path(args.file).name)  # which vehicle flew it (docs/vehicles.md)
     if args.json:
-        print(json.dumps(jsonable(s), indent=1))
+        print(json.dumps(jsonable({**s, "imu_evidence": evidence}), indent=1))
         return 0
     head = f"{args.file}: {log.source}"
     if s["format_version"] is not None:
@@ -126,6 +128,8 @@ def _info(args: argparse.Namespace) -> int:
         print(f"    {e.t_s:10.4f} s  {e.name}  {fields}")
     if len(log.events) > MAX_EVENTS_SHOWN:
         print(f"    ... {len(log.events) - MAX_EVENTS_SHOWN} more (--json lists all)")
+    if evidence is not None:
+        print(f"  {evidence_line(evidence)}")
     return 0
 
 

@@ -12,9 +12,12 @@ import argparse
 import json
 import math
 
+from host_tools.cli.flags import add_vehicle_argument
 from host_tools.cli.log import load_logs
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import jsonable
+from sim_harness.vehicles.evidence import evidence_line, imu_evidence
+from sim_harness.vehicles.profile import load_vehicle
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object (a list of them for several logs)")
     parser.add_argument("--ignore-crc", action="store_true", help="read uSD logs whose CRC does not match")
+    add_vehicle_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,14 +38,22 @@ def run(args: argparse.Namespace) -> int:
         lo, hi, unit = param_ranges()["impactAcc_g"]
         if not (math.isfinite(args.impact_acc) and lo <= args.impact_acc <= hi):
             raise UsageError(f"--impact-acc {args.impact_acc:g} out of range: allowed {lo:g} .. {hi:g} {unit}")
+    vehicle = load_vehicle(args.vehicle)
     logs = load_logs(args.files, args.ignore_crc, "flipflap replay")
     results = [(path, replay_log(log, impact_acc_g=args.impact_acc, source=path))
                for path, log in zip(args.files, logs)]
+    evidence = [imu_evidence(log, path) for path, log in zip(args.files, logs)]
     if args.json:
-        docs = [{"log": path, **r.to_json()} for path, r in results]
+        docs = [{"log": path, **r.to_json(), "vehicle": vehicle.name, "imu_evidence": ev}
+                for (path, r), ev in zip(results, evidence)]
         print(json.dumps(jsonable(docs[0] if len(docs) == 1 else docs), indent=1))
         return 0
-    for path, r in results:
+    for (path, r), ev in zip(results, evidence):
+        if ev is not None:
+            print(f"{path}: {evidence_line(ev)}")
+            if ev["most_likely"] not in (None, vehicle.imu.model):
+                print(f"{path}: warning: --vehicle {vehicle.name} has a {vehicle.imu.model}; the log looks like a "
+                      f"{ev['most_likely']}")
         verdict = f"{len(r.detections_s)} detection(s)" if r.detections_s else "no detection"
         print(f"{path}: {verdict}; peak {r.peak_statistic_g:.3f} g at t = {r.peak_t_s:.3f} s against "
               f"{r.threshold_g:.3f} g: margin {r.margin:.2f}x over {r.armed_s:.1f} s armed")
