@@ -14,16 +14,18 @@ import math
 import os
 import re
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
-from host_tools.cli.flags import SWEEP_FLAGS, flag_error
+from host_tools.cli.flags import SWEEP_FLAGS, add_vehicle_argument, flag_error
 from host_tools.errors import UsageError
 from host_tools.names import STRATEGIES
 from sim_harness.studies.envelope_plots import write_sweep_plots
 from sim_harness.studies.grid import SweepGrid
 from sim_harness.studies.scatter import Nominal, Scatter
 from sim_harness.trial.config import MODELS
+from sim_harness.vehicles.profile import DEFAULT_VEHICLE
 
 if TYPE_CHECKING:  # pragma: no cover
     from sim_harness.studies import sweep
@@ -102,6 +104,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="simulated time per trial [s] (default: the trial model's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_vehicle_argument(p)
     p.add_argument("--json", action="store_true", help="print the JSON summary on stdout")
 
 
@@ -123,12 +126,12 @@ def scatter_and_nominal(args: argparse.Namespace) -> tuple[Scatter, Nominal | No
     held = [n.strip() for n in args.hold.split(",") if n.strip()]
     if held:
         scatter = scatter.without(held)
-    if args.duration is None:
+    if args.duration is None and args.vehicle == DEFAULT_VEHICLE:
         return scatter, None
-    if not (math.isfinite(args.duration) and args.duration > 0):
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"duration: {args.duration} s must be > 0")
-    base = Nominal.from_trial_defaults()
-    return scatter, Nominal(base.impact_pitch_deg, base.adhesion_N, base.motor_tau_s, args.duration)
+    base = Nominal.from_trial_defaults(args.vehicle)
+    return scatter, replace(base, duration_s=base.duration_s if args.duration is None else args.duration)
 
 
 def plot_formats(text: str) -> tuple[str, ...]:

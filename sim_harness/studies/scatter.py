@@ -12,6 +12,7 @@ import numpy as np
 
 from host_tools.errors import UsageError
 from sim_harness.trial.config import TrialConfig
+from sim_harness.vehicles.profile import DEFAULT_VEHICLE, load_vehicle
 
 @dataclass(frozen=True)
 class Fixed:
@@ -148,14 +149,18 @@ class Nominal:
     adhesion_N: float
     motor_tau_s: float
     duration_s: float
+    vehicle: str = DEFAULT_VEHICLE  # the profile every trial flies (sim_harness/vehicles)
 
     @classmethod
-    def from_trial_defaults(cls) -> "Nominal":
-        """The defaults of sim_harness.trial.run.TrialConfig (one source of truth)."""
+    def from_trial_defaults(cls, vehicle: str = DEFAULT_VEHICLE) -> "Nominal":
+        """The defaults of sim_harness.trial.run.TrialConfig (one source of truth), the motor lag
+        the vehicle's (cf20's is TrialConfig's)."""
         defaults = {f.name: f.default for f in dataclasses.fields(TrialConfig)}
         return cls(
             impact_pitch_deg=float(defaults["impact_pitch_deg"]),
             adhesion_N=float(defaults["adhesion_N"]),
-            motor_tau_s=float(defaults["motor_tau_s"]),
+            # the one lag the plant flies today: vehicles.apply.trial_overrides maps it, see there
+            motor_tau_s=float(load_vehicle(vehicle).motors.tau_up_s),
             duration_s=float(defaults["duration_s"]),
+            vehicle=vehicle,
         )

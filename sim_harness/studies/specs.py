@@ -18,7 +18,10 @@ from host_tools.names import OUTCOMES
 from sim_harness.studies.grid import SweepPoint
 from sim_harness.studies.scatter import Nominal, Scatter
 from sim_harness.trial.config import MODELS, TrialConfig
+from sim_harness.sensors.motors import resolve_thrust_map
 from sim_harness.trial.run import run_trial
+from sim_harness.vehicles.apply import trial_overrides
+from sim_harness.vehicles.profile import DEFAULT_VEHICLE, load_vehicle
 
 __all__ = ["MODELS", "OUTCOMES", "ERROR_OUTCOME", "TrialSpec", "TrialOutcome", "TrialFn", "trial_seeds",
            "make_spec", "trial_config", "validate_spec", "run_spec"]
@@ -43,6 +46,7 @@ class TrialSpec:
     imu_noise_scale: float
     imu_bias_scale: float
     duration_s: float
+    vehicle: str = DEFAULT_VEHICLE
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,7 @@ def make_spec(point: SweepPoint, trial_index: int, seed: int, scatter: Scatter,
         imu_noise_scale=noise,
         imu_bias_scale=bias,
         duration_s=nominal.duration_s,
+        vehicle=nominal.vehicle,
     )
 
 
@@ -95,7 +100,7 @@ def trial_config(spec: TrialSpec) -> TrialConfig:
     """The sim_harness.trial.run.TrialConfig of a spec."""
     global _BASE_CORE
     # Imported here: the binding compiles the core at first import, which the test doubles never need.
-    from sim_harness.core.binding import CoreParams
+    from sim_harness.core.binding import CoreParams, lib
 
     if _BASE_CORE is None:
         _BASE_CORE = CoreParams()
@@ -104,7 +109,11 @@ def trial_config(spec: TrialSpec) -> TrialConfig:
     if p.impact_acc_g is not None:
         changes["impactAcc_g"] = p.impact_acc_g
     core = dataclasses.replace(_BASE_CORE, **changes)
+    vehicle = trial_overrides(load_vehicle(spec.vehicle), float(lib.ffAdapterThrustCommandFromN(core.approachThrust_N)),
+                              resolve_thrust_map(TrialConfig.thrust_map))
     return TrialConfig(
+        vehicle=spec.vehicle,
+        airframe=vehicle["airframe"],
         model=p.model,
         strategy=p.strategy,
         v0_mps=spec.v0_mps,
@@ -114,7 +123,7 @@ def trial_config(spec: TrialSpec) -> TrialConfig:
         impact_pitch_deg=spec.impact_pitch_deg,
         adhesion_N=spec.adhesion_N,
         motor_tau_s=spec.motor_tau_s,
-        thrust_scale=spec.thrust_scale,
+        thrust_scale=spec.thrust_scale * vehicle["thrust_scale"],
         imu_noise_scale=spec.imu_noise_scale,
         imu_bias_scale=spec.imu_bias_scale,
         leg_stiffness_scale=p.leg_stiffness_scale,

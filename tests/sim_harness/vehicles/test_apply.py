@@ -63,3 +63,29 @@ def test_that_sim_with_a_missing_profile_is_one_line(capsys):
     assert main(["sim", "--vehicle", "nope.toml"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--vehicle nope.toml" in err[0]
+
+
+def test_that_the_docs_spread_of_the_scaled_raw_map_holds():
+    # docs/vehicles.md, "In the simulation": cf21 at 3.7 V against Foerster's map scaled at the
+    # default approach command.
+    from sim_harness.core.binding import CoreParams, lib  # deferred: compiles the core
+
+    p = load_vehicle("cf21")
+    s = raw_thrust_scale(p, float(lib.ffAdapterThrustCommandFromN(CoreParams().approachThrust_N)))
+    dev = {c: motor_thrust_N(p.motors, c, "raw", 3.7) / (s * foerster_thrust_N(c)) - 1.0 for c in (30000.0, 65535.0)}
+    assert round(100 * dev[30000.0]) == -17 and round(100 * dev[65535.0]) == 22
+
+
+def test_that_a_sweep_flies_the_vehicle_it_is_given():
+    from sim_harness.studies.grid import SweepPoint
+    from sim_harness.studies.scatter import Nominal, Scatter
+    from sim_harness.studies.specs import make_spec, trial_config
+
+    point = SweepPoint(index=0, model="multilink", strategy="flip-and-flap", wall_alpha_deg=0.0, v_nominal_mps=2.0,
+                       kp=0.1, kd=1.5, leg_stiffness_scale=1.0, impact_acc_g=None, seed_key=(0,))
+    for name in ("cf20", "cf21"):
+        cfg = trial_config(make_spec(point, 0, 0, Scatter.none(), Nominal.from_trial_defaults(name)))
+        assert cfg.vehicle == name
+        assert cfg.thrust_scale == pytest.approx(trial_overrides(load_vehicle(name), 54171.0, "foerster")["thrust_scale"],
+                                                 rel=1e-3)
+    assert Nominal.from_trial_defaults("cf20").motor_tau_s == DEFAULTS["motor_tau_s"]
