@@ -27,7 +27,7 @@ from host_tools.analysis.calibrate import Estimate
 from host_tools.cli.flags import add_vehicle_argument
 from host_tools.cli.log import load_logs
 from host_tools.errors import UsageError
-from host_tools.logs.flightlog import FlightLog
+from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.names import ACC_Z_SIGNALS, COMMAND_SIGNALS
 from sim_harness.plants.airframe import G_MPS2
 from sim_harness.vehicles import estimate as est
@@ -214,15 +214,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"profile: {out_path} ({len(changed)} measured values over {base.name}'s)")
     if args.json:
-        print(json.dumps({"base": base.name, "logs": per_log,
-                          "combined": {k: e.to_json() for k, e in combined.items()}, "profile": written},
-                         indent=2, default=_json_default))
+        print(json.dumps(jsonable({"base": base.name, "logs": per_log,
+                                   "combined": {k: e.to_json() for k, e in combined.items()}, "profile": written}),
+                         indent=2))
     return 0
-
-
-def _json_default(o):
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    if hasattr(o, "item"):
-        return o.item()
-    raise TypeError(f"not JSON-able: {type(o).__name__}")

@@ -20,6 +20,7 @@ from dataclasses import asdict
 
 from host_tools.cli.flags import add_vehicle_argument, flag_error
 from host_tools.errors import UsageError
+from host_tools.logs.flightlog import jsonable
 from sim_harness.plants import approach as ap
 from sim_harness.vehicles.profile import VehicleProfile, load_vehicle
 from sim_harness.vehicles.thrust import THRUST_MODES
@@ -101,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     except UsageError as exc:
         raise flag_error(exc, PLAN_FLAGS) from None
     if args.json:
-        print(json.dumps(out, indent=2, default=lambda o: None))
+        print(json.dumps(jsonable(out), indent=2))
         return 0
     for r in out["rows"]:
         s, p = r["settings"], r["prediction"]
