@@ -36,6 +36,8 @@ from host_tools.plots import animation
 from host_tools.plots import flight as plots
 from host_tools.plots.poses import pose_strip
 from host_tools.plots.track import track_from_log
+from host_tools.thrust import foerster_thrust_N
+from sim_harness.plants.approach import paper_approach, predict
 from sim_harness.sensors.motors import resolve_thrust_map
 from sim_harness.trial.config import TrialConfig
 from sim_harness.vehicles.apply import trial_overrides
@@ -51,7 +53,13 @@ def _trial_defaults() -> SimpleNamespace:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", default="multilink", help="multilink | simplified (default multilink)")
     parser.add_argument("--strategy", default="both", help="flip | flip-and-flap | both (default both)")
-    parser.add_argument("--v0", type=float, default=2.0, help="speed towards the wall at contact [m/s]")
+    parser.add_argument("--v0", type=float, default=None,
+                        help="speed towards the wall at contact [m/s] (default 2, or --approach paper's)")
+    parser.add_argument("--approach", default="steady", choices=("steady", "paper"),
+                        help="steady: a steady dash at --v0 (default) | paper: Fig. 8's pitch and thrust for the "
+                             "wall, v0 from the start distance (flipflap plan's prediction)")
+    parser.add_argument("--distance", type=float, default=None, metavar="M",
+                        help="--approach paper: start distance to the wall [m] (default Fig. 8's)")
     parser.add_argument("--wall", type=float, default=0.0, help="wall inclination [deg], 0 vertical, -30 overhang")
     parser.add_argument("--pitch", type=float, default=None, help="nose-down pitch at impact [deg] (default: the core's approach pitch)")
     parser.add_argument("--kp", type=float, default=None, help="flap PD kp [N/rad] (default: the core's)")
@@ -119,13 +127,20 @@ def _build_configs(args: argparse.Namespace):
             core_kw[field] = v
     if args.pitch is not None:
         core_kw["approachPitch_deg"] = args.pitch
+    v0 = 2.0 if args.v0 is None else args.v0
+    if args.approach == "paper":
+        planned = paper_approach_settings(args)
+        core_kw.update(approachPitch_deg=planned.pitch_deg, approachThrust_N=planned.thrust_total_N)
+        v0 = planned.normal_speed_mps
+    elif args.distance is not None:
+        raise UsageError("--distance belongs to --approach paper")
     core = CoreParams(**core_kw)
     config_from_params(core)  # one line naming a bad gain, before anything runs
     vehicle = vehicle_overrides(args.vehicle, core.approachThrust_N, args.thrust_map)
     configs = []
     for s in _strategies(args.strategy):
         cfg = TrialConfig(
-            model=args.model, strategy=s, v0_mps=args.v0, wall_alpha_deg=args.wall, core=replace(core, strategy=s),
+            model=args.model, strategy=s, v0_mps=v0, wall_alpha_deg=args.wall, core=replace(core, strategy=s),
             seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, duration_s=args.duration,
             contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
@@ -136,6 +151,29 @@ def _build_configs(args: argparse.Namespace):
         cfg.validate()
         configs.append(cfg)
     return configs
+
+
+def paper_approach_settings(args: argparse.Namespace) -> SimpleNamespace:
+    """--approach paper: Fig. 8's pitch and thrust command for the wall, the thrust as the force the
+    app asks for (its adapter inverts Foerster's map), and v0 = the normal speed at contact that
+    `flipflap plan` predicts from the start distance (rotor drag, the vehicle's map)."""
+    s = paper_approach(args.wall)
+    if s is None:
+        raise UsageError(f"--approach paper: the paper flew only the 0 and -30 deg walls, not --wall {args.wall:g}")
+    if args.pitch is not None or args.v0 is not None:
+        raise UsageError("--approach paper sets the pitch and v0 itself; leave --pitch and --v0 out")
+    if args.distance is not None:
+        s = replace(s, distance_m=args.distance)
+    pr = predict(load_vehicle(args.vehicle), s, drag="rotor")
+    if not pr.reached:
+        raise UsageError(f"--approach paper: from {s.distance_m:g} m the vehicle does not reach the wall "
+                         "(see flipflap plan)")
+    out = SimpleNamespace(pitch_deg=s.pitch_deg, thrust_total_N=4.0 * float(foerster_thrust_N(s.thrust_cmd)),
+                          normal_speed_mps=pr.normal_speed_mps)
+    if not args.json:
+        print(f"approach (paper, Fig. 8): pitch {s.pitch_deg:g} deg, thrust {s.thrust_cmd:.0f}, distance "
+              f"{s.distance_m:g} m -> v0 {pr.normal_speed_mps:.2f} m/s at contact (flipflap plan, rotor drag)", flush=True)
+    return out
 
 
 def vehicle_overrides(vehicle: str, approach_thrust_N: float, thrust_map: str) -> dict:

@@ -164,6 +164,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         ctl, motor_cmd, motor_f = _approach_trim(pv, q0, ratio, af, cfg.thrust_scale, -drag_N * d)
         push = float(sum(motor_f)) * float(zb @ d) - af.total_mass_kg * G_MPS2 * float(d[1])
         drag_N = max(0.0, push)
+    q0, qd0, speed = _normal_speed_at_contact(cfg, pv, q0, d, float(sum(motor_f)) * zb, af.total_mass_kg)
     loop_cfg.dragC_kgpm = drag_N / speed**2
     ke0 = 0.5 * af.total_mass_kg * float(qd0[0] ** 2 + qd0[1] ** 2)
     loop_cfg.energyTol_J = 0.05 + 0.5 * ke0
@@ -191,6 +192,29 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         steps=(int(sim.fineSteps), int(sim.coarseSteps)),
         impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None,
     )
+
+
+def _normal_speed_at_contact(cfg: "TrialConfig", pv: ml.P, q0: np.ndarray, d: np.ndarray, thrust_N: np.ndarray,
+                             mass_kg: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The start state whose speed towards the wall at the foot's touch, approach_s later, is v0.
+
+    The trimmed flight keeps its speed along d (the drag balances the push there), while the
+    thrust's component across d, short of or beyond the weight's, changes the velocity across d
+    at the constant rate a; on an inclined wall that velocity has a normal component. So the flight
+    starts at v_d = (v0 + a T (p . n)) / (-d . n) along d (p across d), the foot T (v_d (-d . n)) -
+    a T^2 (p . n) / 2 from the wall. On a vertical wall, a ceiling or a floor p . n = 0: v_d (-d . n) = v0."""
+    n = pv.n
+    perp = np.array([-d[1], d[0]])
+    a = float(thrust_N @ perp) / mass_kg - G_MPS2 * float(perp[1])
+    t = cfg.approach_s
+    dn, pn = float(d @ n), float(perp @ n)
+    v_d = (cfg.v0_mps + a * t * pn) / -dn
+    if not v_d > 0.05:
+        raise UsageError(f"v0_mps {cfg.v0_mps:g}: at impact_pitch_deg {cfg.impact_pitch_deg:g} the approach's "
+                         f"climb or sink alone brings the normal speed past it within approach_s {t:g} s")
+    gap = -v_d * dn * t - 0.5 * a * t * t * pn
+    q, qd = ml.initial_state(pv, float(q0[2]), v_d * -dn, gap)
+    return q, qd, v_d
 
 
 def _mix(ratio: float, ctl: float) -> list[float]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import MISSING, fields
 
 import pytest
@@ -89,3 +90,27 @@ def test_that_a_sweep_flies_the_vehicle_it_is_given():
         assert cfg.thrust_scale == pytest.approx(trial_overrides(load_vehicle(name), 54171.0, "foerster")["thrust_scale"],
                                                  rel=1e-3)
     assert Nominal.from_trial_defaults("cf20").motor_tau_s == DEFAULTS["motor_tau_s"]
+
+
+def test_that_sim_flies_the_papers_approach_at_the_speed_the_planner_predicts(capsys):
+    from sim_harness.plants.approach import paper_approach, predict
+
+    assert main(["sim", "--approach", "paper", "--wall", "-30", "--strategy", "flip-and-flap", "--duration", "1.2",
+                 "--json"]) == 0
+    trial = json.loads(capsys.readouterr().out)["trials"][0]
+    planned = predict(load_vehicle("cf20"), paper_approach(-30.0), drag="rotor")
+    assert trial["config"]["impact_pitch_deg"] == 25.0
+    assert trial["config"]["v0_mps"] == pytest.approx(planned.normal_speed_mps)
+    assert trial["config"]["core"]["approachThrust_N"] == pytest.approx(4 * foerster_thrust_N(50000.0))
+    assert trial["metrics"]["impact_normal_speed_mps"] == pytest.approx(planned.normal_speed_mps, rel=0.02)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--approach", "paper", "--wall", "10"], "the paper flew only the 0 and -30 deg walls"),
+    (["--approach", "paper", "--v0", "2"], "leave --pitch and --v0 out"),
+    (["--distance", "2"], "--distance belongs to --approach paper"),
+])
+def test_that_a_bad_approach_is_one_line(capsys, argv, words):
+    assert main(["sim", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]

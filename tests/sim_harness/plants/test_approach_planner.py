@@ -89,3 +89,15 @@ def test_that_bad_settings_are_refused_by_name(kw, word):
     base = dict(pitch_deg=30.0, thrust_cmd=52000.0, distance_m=2.4)
     with pytest.raises(UsageError, match=word):
         ap.predict(CF20, ap.ApproachSettings(**{**base, **kw}))
+
+
+@pytest.mark.parametrize("pitch_deg", [25.0, 30.0, 35.0])
+def test_that_the_sims_v0_is_the_normal_speed_at_contact_on_the_overhang_whatever_the_climb(pitch_deg):
+    # issue 21: at 25 deg the approach climbs, and the touch came faster than v0 before.
+    from sim_harness.trial.config import TrialConfig
+    from sim_harness.trial.run import run_trial  # deferred: compiles the core
+
+    res = run_trial(TrialConfig(wall_alpha_deg=-30.0, impact_pitch_deg=pitch_deg, v0_mps=2.0, duration_s=1.0),
+                    record=False)
+    assert res.metrics["impact_normal_speed_mps"] == pytest.approx(2.0, rel=0.01)
+    assert res.metrics["impact_detect_t_s"] == pytest.approx(0.8, abs=0.011)  # the touch at approach_s
