@@ -12,10 +12,12 @@ import argparse
 import math
 from pathlib import Path
 
+from host_tools.cli.flags import add_vehicle_argument
 from host_tools.cli.log import load_logs
 from host_tools.errors import UsageError
 from host_tools.plots import animation
 from host_tools.plots.flight import FORMATS as STILL_FORMATS
+from sim_harness.vehicles.profile import load_vehicle
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wall", type=float, default=None,
                         help="wall inclination for a flight log [deg] (default: the --sim trial's, else 0)")
     parser.add_argument("--ignore-crc", action="store_true", help="read uSD logs whose CRC does not match")
+    add_vehicle_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     wall = args.wall
     if wall is None and sim_track is not None:
         wall = math.degrees(sim_track.wall_alpha_rad)
-    geometry = _rigid_geometry(sim_track) if sim_track is not None else None
+    geometry = _rigid_geometry(sim_track) if sim_track is not None else _vehicle_geometry(args.vehicle)
     track = track_from_log(log, label=_name(args.recording), geometry=geometry, wall_deg=wall)
     if still:
         from host_tools.plots.flight import save_figure
@@ -73,6 +76,19 @@ def run(args: argparse.Namespace) -> int:
 def _name(path: str) -> str:
     p = Path(path)
     return p.name or str(p)
+
+
+def _vehicle_geometry(vehicle: str):
+    """A flight log's drawing with the vehicle's arms (motors on the diagonals, so arm / sqrt 2 along x)."""
+    from dataclasses import replace
+
+    from host_tools.plots.track import FLIGHT_GEOMETRY  # deferred as in run(): the plots load matplotlib
+
+    p = load_vehicle(vehicle)
+    x = p.airframe.arm_m / math.sqrt(2.0)
+    (_, z0), (_, z1) = FLIGHT_GEOMETRY.body_corners_m[:2]
+    return replace(FLIGHT_GEOMETRY, body_corners_m=((x, z0), (x, z1), (-x, z1), (-x, z0)), rotor_x_m=(x, -x),
+                   source=f"{p.name}'s arms, paper L0 = 0.15 m")
 
 
 def _rigid_geometry(sim_track):

@@ -82,6 +82,7 @@ def estimates_of(log: FlightLog, name: str, base: VehicleProfile, mass_kg: float
         if b - a >= AIRBORNE_MIN_S:
             mc, ma = (t_cmd >= a) & (t_cmd <= b), (t_acc >= a) & (t_acc <= b)
             out.append(est.fit_motor_tau(t_cmd[mc], cmd[mc], t_acc[ma], az[ma], base.imu, name))
+            out.append(est.replay_residual(t_cmd[mc], cmd[mc], t_acc[ma], az[ma], base.imu, base.motors.tau_up_s, name))
     return out
 
 
@@ -192,7 +193,8 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             for e in ests:
                 res = f", residual {e.residual_rms:.4g} g rms" if e.residual_rms is not None else ""
-                print(f"{name}: {e.name} = {_fmt(e.value)} +- {_fmt(e.sigma)} {e.unit} "
+                pm = "" if e.sigma is None else f" +- {_fmt(e.sigma)}"
+                print(f"{name}: {e.name} = {_fmt(e.value)}{pm} {e.unit} "
                       f"(t = {e.stretch_s[0]:.2f}-{e.stretch_s[1]:.2f} s: {e.method}{res})")
             if ev is not None:
                 print(f"{name}: {evidence_line(ev)}")

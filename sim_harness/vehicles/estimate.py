@@ -109,6 +109,21 @@ def _profile_fit(taus: np.ndarray, rss: np.ndarray, n_eff: float) -> tuple[float
     return best, max(best - lo, hi - best, best * (taus[1] / taus[0] - 1.0) / 2.0)
 
 
+def replay_residual(t_cmd: np.ndarray, cmd: np.ndarray, t_acc: np.ndarray, acc_z_g: np.ndarray, imu: ImuSpec,
+                    tau_s: float, name: str) -> Estimate:
+    """The profile replayed on the log: its motor lag and IMU chain driven by the logged command,
+    the static map fitted (a quadratic), and what remains of the logged specific force [g rms]."""
+    dt = 1.0 / imu.read_hz
+    g, u = _on_grid(t_cmd, cmd / 65535.0, dt)
+    keep = (t_acc >= g[0]) & (t_acc <= g[-1])
+    chain = acc_chain(imu)
+    rss, r = _fit(tau_s, g, (chain(u), chain(u * u)), t_acc[keep], acc_z_g[keep], dt)
+    return Estimate("profile_residual_g", float(np.sqrt(rss / r.size)), None, "g rms",
+                    (float(t_acc[keep][0]), float(t_acc[keep][-1])), name,
+                    f"the profile's motor lag ({tau_s:g} s) and IMU chain replayed on the logged command: "
+                    "the specific force it leaves unexplained")
+
+
 def fit_motor_tau(t_cmd: np.ndarray, cmd: np.ndarray, t_acc: np.ndarray, acc_z_g: np.ndarray, imu: ImuSpec,
                   name: str, key: str = "motor_tau_s", taus: Sequence[float] = TAU_GRID_S) -> Estimate:
     """The motors' first-order time constant from the collective command and body-z specific force."""

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from host_tools.cli.commands import main
 from host_tools.logs import logio
 from logs_fixtures import fixture
@@ -34,3 +36,13 @@ def test_that_a_log_without_a_rest_stretch_is_undecided_unless_its_range_decides
     assert main(["log", "info", str(fixture("log30")), "--json"]) == 0
     ev = json.loads(capsys.readouterr().out)["imu_evidence"]
     assert ev["rest_s"] is None and ev["most_likely"] is None and ev["max_abs_acc_g"] < 16.0
+
+
+def test_that_animate_draws_a_flight_log_with_the_vehicles_arms(tmp_path):
+    from host_tools.cli.animate import _vehicle_geometry
+
+    f = tmp_path / "wide.toml"
+    f.write_text('[vehicle]\nname = "wide"\nbase = "cf20"\n[airframe]\narm_m = { value = 0.0707107, source = "ruler" }\n')
+    g = _vehicle_geometry(str(f))
+    assert g.rotor_x_m == pytest.approx((0.05, -0.05), rel=1e-5) and "wide" in g.source
+    assert _vehicle_geometry("cf20").rotor_x_m[0] == pytest.approx(0.046 / 2**0.5)

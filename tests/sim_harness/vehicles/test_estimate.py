@@ -97,3 +97,13 @@ def test_that_the_noise_bandwidth_of_a_wide_sensor_is_the_firmware_filters_own()
         d2, d1 = d1, d0
     assert est.noise_bandwidth_hz(1e6, 30.0, 1000.0) == pytest.approx(float(h @ h) * 500.0, rel=1e-3)
     assert est.noise_bandwidth_hz(41.0, 30.0, 1000.0) < est.noise_bandwidth_hz(145.0, 30.0, 1000.0)
+
+
+def test_that_replaying_the_true_lag_leaves_only_the_sensor_noise_and_a_wrong_one_more():
+    p = PROFILES["cf20"]
+    log = syn.hover_steps_log(p, 0.06, duration_s=8.0, seed=6)
+    args = (*log.signal("controller.cmd_thrust"), *log.signal("controller.accelz"), p.imu)
+    right = est.replay_residual(*args, 0.06, "syn").value
+    wrong = est.replay_residual(*args, 0.24, "syn").value
+    assert right == pytest.approx(est.noise_after_filters(p.imu)[0], rel=0.25)
+    assert wrong > 3.0 * right
