@@ -114,3 +114,17 @@ def test_that_a_bad_approach_is_one_line(capsys, argv, words):
     assert main(["sim", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_that_sweep_and_tune_carry_the_vehicle_in_their_nominal_and_cf20_keeps_the_old_plan():
+    import argparse
+
+    from host_tools.cli.sweep import scatter_and_nominal
+
+    def args(vehicle, duration=None):
+        return argparse.Namespace(no_scatter=True, hold="", duration=duration, vehicle=vehicle)
+
+    assert scatter_and_nominal(args("cf20"))[1] is None  # the TrialConfig defaults, as before
+    nominal = scatter_and_nominal(args("cf21", 2.5))[1]
+    assert nominal.vehicle == "cf21" and nominal.duration_s == 2.5
+    assert nominal.motor_tau_s == load_vehicle("cf21").motors.tau_up_s
