@@ -38,6 +38,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("sweep", "host_tools.cli.sweep", "Monte Carlo sweep of the perching envelope"),
     ("tune", "host_tools.cli.tune", "search gains for the highest reliable perch speed"),
     ("sitl", "host_tools.cli.sitl", "run the app's firmware C at 1 kHz against firmware models on a scenario"),
+    ("plan", "host_tools.cli.plan", "predict the approach a setting flies, or the setting for a wanted speed"),
+    ("calibrate", "host_tools.cli.calibrate", "measure a vehicle profile from its own logs"),
 )
 
 

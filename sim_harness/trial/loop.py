@@ -44,6 +44,8 @@ from sim_harness.sensors import motors as motor_model
 from sim_harness.trial.outcome import classify, sliding_at_end
 from sim_harness.trial.result import TrialResult, config_json
 from sim_harness.trial.simlog import build_log, chain_points, pivot_points
+from sim_harness.vehicles.apply import imu_params
+from sim_harness.vehicles.profile import load_vehicle
 
 if TYPE_CHECKING:  # pragma: no cover
     from sim_harness.trial.config import TrialConfig
@@ -118,10 +120,11 @@ def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
     return replace(af, joints=(*af.joints[:2], j3, af.joints[3]))
 
 
-def _imu_config(seed: int, bias_scale: float, noise_scale: float) -> tuple[np.random.Generator, object]:
-    """The trial's RNG and its IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
+def _imu_config(seed: int, bias_scale: float, noise_scale: float,
+                vehicle: str) -> tuple[np.random.Generator, object]:
+    """The trial's RNG and its vehicle's IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
     rng = np.random.default_rng(seed)
-    ip = imu_model.ImuParams()
+    ip = imu_params(load_vehicle(vehicle))
     acc_b, gyro_b = imu_model.draw_biases(ip, rng, bias_scale)
     imu_cfg = ffi.new("ffsimImuConfig_t *")
     imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, noise_scale)
@@ -139,7 +142,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
     core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg)
     core = Core(core_params)
 
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
 
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     loop_cfg.dtCoarse_s, loop_cfg.dtFine_s = dt_coarse_s, dt_fine_s
@@ -161,6 +164,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         ctl, motor_cmd, motor_f = _approach_trim(pv, q0, ratio, af, cfg.thrust_scale, -drag_N * d)
         push = float(sum(motor_f)) * float(zb @ d) - af.total_mass_kg * G_MPS2 * float(d[1])
         drag_N = max(0.0, push)
+    q0, qd0, speed = _normal_speed_at_contact(cfg, pv, q0, d, float(sum(motor_f)) * zb, af.total_mass_kg)
     loop_cfg.dragC_kgpm = drag_N / speed**2
     ke0 = 0.5 * af.total_mass_kg * float(qd0[0] ** 2 + qd0[1] ** 2)
     loop_cfg.energyTol_J = 0.05 + 0.5 * ke0
@@ -188,6 +192,29 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         steps=(int(sim.fineSteps), int(sim.coarseSteps)),
         impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None,
     )
+
+
+def _normal_speed_at_contact(cfg: "TrialConfig", pv: ml.P, q0: np.ndarray, d: np.ndarray, thrust_N: np.ndarray,
+                             mass_kg: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The start state whose speed towards the wall at the foot's touch, approach_s later, is v0.
+
+    The trimmed flight keeps its speed along d (the drag balances the push there), while the
+    thrust's component across d, short of or beyond the weight's, changes the velocity across d
+    at the constant rate a; on an inclined wall that velocity has a normal component. So the flight
+    starts at v_d = (v0 + a T (p . n)) / (-d . n) along d (p across d), the foot T (v_d (-d . n)) -
+    a T^2 (p . n) / 2 from the wall. On a vertical wall, a ceiling or a floor p . n = 0: v_d (-d . n) = v0."""
+    n = pv.n
+    perp = np.array([-d[1], d[0]])
+    a = float(thrust_N @ perp) / mass_kg - G_MPS2 * float(perp[1])
+    t = cfg.approach_s
+    dn, pn = float(d @ n), float(perp @ n)
+    v_d = (cfg.v0_mps + a * t * pn) / -dn
+    if not v_d > 0.05:
+        raise UsageError(f"v0_mps {cfg.v0_mps:g}: at impact_pitch_deg {cfg.impact_pitch_deg:g} the approach's "
+                         f"climb or sink alone brings the normal speed past it within approach_s {t:g} s")
+    gap = -v_d * dn * t - 0.5 * a * t * t * pn
+    q, qd = ml.initial_state(pv, float(q0[2]), v_d * -dn, gap)
+    return q, qd, v_d
 
 
 def _mix(ratio: float, ctl: float) -> list[float]:
@@ -257,7 +284,7 @@ def _result(cfg: "TrialConfig", raw: RawRun, record: bool, model: str) -> TrialR
     log = None
     if record:
         meta = {"config": config_json(cfg), "outcome": outcome, "reason": reason, "metrics": dict(metrics),
-                "airframe": raw.airframe.name, "model": model}
+                "airframe": raw.airframe.name, "model": model, "vehicle": load_vehicle(cfg.vehicle).to_json()}
         if model == "multilink":
             chain, meta["chain"] = chain_points(raw.rec, lib, raw.params)
         else:
@@ -344,7 +371,7 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
                     k_k_Npm=k * s, b_k_Nspm=b * s)
     af = _cfg_airframe(cfg)
     core = Core(replace(cfg.core, strategy=cfg.strategy))
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
     sim = ffi.new("ffsimSimpLoop_t *")
