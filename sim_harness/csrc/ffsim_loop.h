@@ -48,7 +48,7 @@ typedef struct {
   double attDt_s;                           /* the attitude loop's period [s] */
   double dragC_kgpm;            /* approach air drag along the flight: F = -c (v.d)|v.d| [kg/m] */
   double flightDir[2];          /* unit flight direction d, world X/Z */
-  double energyTol_J;           /* mechanical energy above start + input work by this -> diverged */
+  double energyTol_J;           /* energy less input work above its lowest so far by this -> diverged [J] */
 } ffsimLoopConfig_t;
 
 typedef struct {
@@ -61,7 +61,7 @@ typedef struct {
   double approachRatio;   /* last attitude-mode thrust command 0..1 */
   double t_s;
   double tCaught_s;
-  double energy0_J;
+  double energyLow_J;     /* lowest mechanical energy less input work so far [J] */
   double extWork_J;
   double elecEnergy_J;    /* electrical energy after the detected impact [J] */
   uint32_t tick;

@@ -47,7 +47,7 @@ void ffsimLoopInit(ffsimLoop_t *sim, const double *p, const double q[FFSIM_NQ], 
   sim->divergeT_s = -1.0;
   sim->tCaught_s = -1.0;
   ffsimImuInit(&sim->imu, imuCfg, seed, q[2]);
-  sim->energy0_J = ffsimEnergy(p, &sim->plant);
+  sim->energyLow_J = ffsimEnergy(p, &sim->plant);
 }
 
 static int stateBad(const ffsimPlant_t *x) {
@@ -313,10 +313,16 @@ int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg
       int bad = plantMillisecond(sim, p, cfg, imuCfg);
       double *row = rec + ((size_t)k * 10 + (size_t)ms) * FFSIM_R_COUNT;
       recordMs(sim, p, row);
-      if (!bad && row[FFSIM_R_ENERGY] - sim->extWork_J > sim->energy0_J + cfg->energyTol_J) {
+      /* The plant only dissipates: energy less input work may never rise above its lowest so
+       * far (a rise after the catch's loss would hide under a guard against the start energy). */
+      double balance = row[FFSIM_R_ENERGY] - sim->extWork_J;
+      if (!bad && balance > sim->energyLow_J + cfg->energyTol_J) {
         bad = 3;
         sim->diverged = 3;
         sim->divergeT_s = sim->t_s;
+      }
+      if (balance < sim->energyLow_J) {
+        sim->energyLow_J = balance;
       }
       if (bad) {
         for (int r = ms + 1; r < 10; r++) {

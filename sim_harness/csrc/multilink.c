@@ -295,13 +295,25 @@ void ffsimGravityForces(const double *p, const double q[NQ], double g[NQ]) {
   linkTermsCh(p, q, &ch, NULL, c, g, NULL);
 }
 
-/* The magnet's attraction at gap h [N] (multilink.py magnet_attraction_N). */
+/* The held contact's stretch at which its spring holds the full attraction [m] (multilink.py
+ * touch_stretch_m): up to it the foot touches the wall. */
+static double touchStretch(const double *p) {
+  return p[FFSIM_P_KN] > 0.0 ? p[FFSIM_P_ADHESION] / p[FFSIM_P_KN] : 0.0;
+}
+
+/* The held foot's real separation from the wall at height h [m] (multilink.py magnet_gap_m). */
+static double magnetGap(const double *p, double h) {
+  double g = h - touchStretch(p);
+  return g > 0.0 ? g : 0.0;
+}
+
+/* The magnet's attraction at foot height h [N] (multilink.py magnet_attraction_N). */
 static double magnetAttraction(const double *p, double h) {
-  double fall = 1.0 + (h > 0.0 ? h : 0.0) / p[FFSIM_P_MAGFALLOFF];
+  double fall = 1.0 + magnetGap(p, h) / p[FFSIM_P_MAGFALLOFF];
   return p[FFSIM_P_ADHESION] / (fall * fall);
 }
 
-/* The held magnet's capacity at gap h under shear ft [N] (multilink.py magnet_capacity_N). */
+/* The held magnet's capacity at foot height h under shear ft [N] (multilink.py magnet_capacity_N). */
 static double magnetCap(const double *p, double h, double ft) {
   double cap = magnetAttraction(p, h) - p[FFSIM_P_MAGPEEL] * fabs(ft);
   return cap > 0.0 ? cap : 0.0;
@@ -468,6 +480,24 @@ void ffsimForces(const double *p, ffsimPlant_t *x, const ffsimInput_t *u, double
   forcesCh(p, x, u, &ch, f, d, fext, NULL, 0.0, &foot);
 }
 
+/* Solve L L^T y = b in place, L the Cholesky factor cholSolve left in the lower triangle of a. */
+static void cholSubst(const double a[NQ * NQ], double b[NQ]) {
+  for (int i = 0; i < NQ; i++) {
+    double t = b[i];
+    for (int k = 0; k < i; k++) {
+      t -= a[i * NQ + k] * b[k];
+    }
+    b[i] = t / a[i * NQ + i];
+  }
+  for (int i = NQ - 1; i >= 0; i--) {
+    double t = b[i];
+    for (int k = i + 1; k < NQ; k++) {
+      t -= a[k * NQ + i] * b[k];
+    }
+    b[i] = t / a[i * NQ + i];
+  }
+}
+
 /* Solve A y = b in place for symmetric positive definite A (Cholesky); returns 0 if not SPD. */
 static int cholSolve(double a[NQ * NQ], double b[NQ]) {
   for (int j = 0; j < NQ; j++) {
@@ -488,26 +518,13 @@ static int cholSolve(double a[NQ * NQ], double b[NQ]) {
       a[i * NQ + j] = t / ljj;
     }
   }
-  for (int i = 0; i < NQ; i++) {
-    double t = b[i];
-    for (int k = 0; k < i; k++) {
-      t -= a[i * NQ + k] * b[k];
-    }
-    b[i] = t / a[i * NQ + i];
-  }
-  for (int i = NQ - 1; i >= 0; i--) {
-    double t = b[i];
-    for (int k = i + 1; k < NQ; k++) {
-      t -= a[k * NQ + i] * b[k];
-    }
-    b[i] = t / a[i * NQ + i];
-  }
+  cholSubst(a, b);
   return 1;
 }
 
 static int contactUpdate(const double *p, ffsimPlant_t *x) {
   if (p[FFSIM_P_LAWHELD] > 0.5) {
-    if (x->held && x->footH_m > p[FFSIM_P_CAPTURE]) {
+    if (x->held && magnetGap(p, x->footH_m) > p[FFSIM_P_CAPTURE]) {
       x->held = 0;
       x->armed = 0;
       return 2;
@@ -570,10 +587,25 @@ static void catchImpulse(const double *p, ffsimPlant_t *x, chain_t *ch) {
   if (!(det > 0.0)) {
     return;
   }
-  double l0 = (a11 * vel[0] - a01 * vel[1]) / det;
-  double l1 = (-a01 * vel[0] + a00 * vel[1]) / det;
+  /* The impulse on the foot (world axes) that stops it: -W^-1 v, W = J A^-1 J^T. */
+  double px = -(a11 * vel[0] - a01 * vel[1]) / det;
+  double pz = -(-a01 * vel[0] + a00 * vel[1]) / det;
+  double mu = p[FFSIM_P_FOOTMU];
+  double alpha = p[FFSIM_P_ALPHA];
+  double nx = -cos(alpha), nz = sin(alpha), tx = sin(alpha), tz = cos(alpha);
+  double pn = px * nx + pz * nz, pt = px * tx + pz * tz;
+  if (!isinf(mu) && fabs(pt) > mu * (pn > 0.0 ? pn : 0.0)) {
+    /* Coulomb: the shear impulse at mu times the normal one, lambda stopping the normal motion
+     * alone; the foot skids on (multilink.py catch_impulse). */
+    double dx = nx + copysign(mu, pt) * tx, dz = nz + copysign(mu, pt) * tz;
+    double wn = nx * (a00 * dx + a01 * dz) + nz * (a01 * dx + a11 * dz);
+    double vn = vel[0] * nx + vel[1] * nz;
+    double lam = (wn > 0.0 && vn < 0.0) ? -vn / wn : 0.0;
+    px = lam * dx;
+    pz = lam * dz;
+  }
   for (int i = 0; i < NQ; i++) {
-    x->qd[i] -= mij[0][i] * l0 + mij[1][i] * l1;
+    x->qd[i] += mij[0][i] * px + mij[1][i] * pz;
   }
   chainInit(x->q, x->qd, ch);
 }
@@ -650,6 +682,19 @@ int ffsimPlantStep(ffsimPlant_t *x, const double *p, const ffsimInput_t *u, doub
         continue;
       }
     }
+    if (pass == 1 && x->footSat) {
+      /* The capacity's pull drives the foot into the wall: the pull is not at its limit after all
+       * (the sliding shear eased the peel). Redo the step holding it (multilink.py step). */
+      double vel[2];
+      ptVelocity(&foot, qdEnd, vel);
+      double alpha = p[FFSIM_P_ALPHA];
+      double hdEnd = vel[0] * -cos(alpha) + vel[1] * sin(alpha);
+      if (hdEnd < 0.0 && x->footH_m + dt * hdEnd <= touchStretch(p)) {
+        x->footSat = 0;
+        forcesCh(p, x, u, &ch, f, d, fext, a, dt, &foot);
+        continue;
+      }
+    }
     break;
   }
   if (x->footSlip) {
@@ -703,13 +748,22 @@ double ffsimEnergy(const double *p, const ffsimPlant_t *x) {
     e += 0.5 * p[FFSIM_P_K1 + i] * da * da;
   }
   e += 0.5 * p[FFSIM_P_KTHIGH] * x->q[FFSIM_QE] * x->q[FFSIM_QE];
-  int pressed = p[FFSIM_P_LAWHELD] > 0.5 ? x->held : x->footH_m < 0.0;
-  if (pressed) {
-    e += 0.5 * p[FFSIM_P_KN] * x->footH_m * x->footH_m;
-    if (x->held && p[FFSIM_P_LAWHELD] > 0.5) {
+  if (p[FFSIM_P_LAWHELD] > 0.5) {
+    if (x->held) {
+      /* The held normal law's potential (multilink.py held_normal_energy_J): the contact spring up
+       * to the touch stretch, the magnet's attraction over the real gap beyond. */
+      double h = x->footH_m, ht = touchStretch(p);
+      if (h <= ht) {
+        e += 0.5 * p[FFSIM_P_KN] * h * h;
+      } else {
+        double lf = p[FFSIM_P_MAGFALLOFF];
+        e += 0.5 * p[FFSIM_P_KN] * ht * ht + p[FFSIM_P_ADHESION] * lf * (1.0 - 1.0 / (1.0 + (h - ht) / lf));
+      }
       double ds = x->footS_m - x->anchorS_m;
       e += 0.5 * p[FFSIM_P_HOLDKS] * ds * ds;
     }
+  } else if (x->footH_m < 0.0) {
+    e += 0.5 * p[FFSIM_P_KN] * x->footH_m * x->footH_m;
   }
   return e;
 }

@@ -25,8 +25,11 @@ foot-wall contact; body-corner-wall contact (Kn, Dn, Coulomb friction).
 Foot contact and adhesion (the law is ours, see docs/model.md, "Adhesion"):
 - "held" (default): from the first touch (foot reaches the wall plane) the magnet holds the foot:
   f_n = -(Kn h + Dh dh/dt) acts both ways (h = foot height over the wall, Dh = hold_dn, near critical)
-  up to the magnet's capacity at the current gap, adhesion / (1 + h / magnet_falloff)^2, beyond
-  which the pull is that capacity; the foot is released once the gap exceeds capture_m (1 mm), so
+  up to the magnet's capacity at the real gap g = max(0, h - adhesion / Kn) (the contact spring's
+  stretch up to adhesion / Kn is the penalty law's compliance while touching, not a separation),
+  adhesion / (1 + g / magnet_falloff)^2, beyond which the pull is that capacity (a step whose
+  capacity pull would drive the foot into the wall is redone holding it); the foot is released
+  once the real gap exceeds capture_m (1 mm), so
   a millisecond's touchdown spike pulls it a fraction of a millimetre and lets it land back,
   while a sustained overload opens the gap and lets go;
   and a stick spring-damper -(Ks (s - s0) + Ds ds/dt) holds it along the wall at its anchor s0 (first
@@ -36,7 +39,8 @@ Foot contact and adhesion (the law is ours, see docs/model.md, "Adhesion"):
   stick force exceeds foot_mu N the step is redone with the shear at foot_mu N (its sign the stick
   force's, no implicit shear term), and where the spring alone then asks more, its anchor slips
   towards the foot to where the spring holds exactly foot_mu N (an elastoplastic "spring with a
-  slipping anchor"); foot_mu = inf (the default) is the paper's
+  slipping anchor"); the catch's impulse is limited the same way (catch_impulse: the foot skids
+  on when stopping it along the wall needs more than foot_mu); foot_mu = inf (the default) is the paper's
   hypothesis d, friction strong enough, and never slips. The magnet demand is the pull max(0, -f_n);
   the demand is the pull the implicit step actually applied (not the start-of-step value, which on a
   rotating chain carries a spurious ~dt w^2 r term); once released the foot flies free, and is caught again when it next
@@ -336,24 +340,51 @@ def forces(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, d
                 f += bJ.T @ (fnc * p.n + ftc * p.t)
                 D += (p.bodyDn + dt * p.kn) * np.outer(bJ.T @ p.n, bJ.T @ p.n)
                 body_fn += fnc
-                if float((np.array([q[0], q[1]]) - pos) @ p.t) > 0.0:
+                if cs.held and float((np.array([q[0], q[1]]) - pos) @ p.t) > 0.0:
                     upper_touch = True
     info = {"h": h, "hd": hd, "s": s, "sd": sd, "fn": fn, "ft": ft, "demand": demand, "body_fn": body_fn,
             "upper_touch": upper_touch, "dn_imp": dn_imp, "ds_imp": ds_imp}
     return f, D, info
 
 
+def touch_stretch_m(p: P) -> float:
+    """The held contact's stretch at which its spring holds the magnet's full attraction [m]:
+    adhesion / Kn. Up to it the foot still touches the wall (the stretch is the penalty contact's
+    numerical compliance, not a separation); only beyond it does a real gap open."""
+    return p.adhesion / p.kn if p.kn > 0.0 else 0.0
+
+
+def magnet_gap_m(p: P, h: float) -> float:
+    """The real separation of the held foot from the wall at height h [m]: h less the touch
+    stretch (touch_stretch_m), never below 0. The attraction falls, and the release test acts, on
+    this gap only, so the pull-off force does not depend on the contact stiffness Kn."""
+    return max(0.0, h - touch_stretch_m(p))
+
+
 def magnet_attraction_N(p: P, h: float) -> float:
-    """The magnet's attraction at gap h [N]: adhesion at contact, falling as 1 / (1 + h / magFalloff)^2
-    with the gap (airframe.Contact.magnet_falloff_m)."""
-    return p.adhesion / (1.0 + max(h, 0.0) / p.magFalloff) ** 2
+    """The magnet's attraction at foot height h [N]: adhesion while touching, falling as
+    1 / (1 + gap / magFalloff)^2 with the real gap (magnet_gap_m; airframe.Contact.magnet_falloff_m)."""
+    return p.adhesion / (1.0 + magnet_gap_m(p, h) / p.magFalloff) ** 2
 
 
 def magnet_capacity_N(p: P, h: float, ft: float = 0.0) -> float:
-    """The held magnet's pull-off capacity at gap h under a shear ft on the foot [N]: its attraction
-    less the peel of the shear, magPeel |ft| (the disc tips about its edge: the shear acts at the
-    tie, the magnet's thickness above the wall, the pull at its centre, one radius from the edge)."""
+    """The held magnet's pull-off capacity at foot height h under a shear ft on the foot [N]: its
+    attraction less the peel of the shear, magPeel |ft| (the disc tips about its edge: the shear acts
+    at the tie, the magnet's thickness above the wall, the pull at its centre, one radius from the edge)."""
     return max(0.0, magnet_attraction_N(p, h) - p.magPeel * abs(ft))
+
+
+def held_normal_energy_J(p: P, h: float) -> float:
+    """Potential of the held foot's normal law at height h [J]: the contact spring 0.5 Kn h^2 up to
+    the touch stretch h_t, then the magnet's attraction over the real gap g, whose integral is
+    adhesion magFalloff (1 - 1 / (1 + g / magFalloff)). The saturated pull is the attraction (less
+    the peel, which only removes energy), never the spring's Kn h: counting 0.5 Kn h^2 there put a
+    phantom ~10 mJ into the energy before every release."""
+    h_t = touch_stretch_m(p)
+    if h <= h_t:
+        return 0.5 * p.kn * h * h
+    g = h - h_t
+    return 0.5 * p.kn * h_t * h_t + p.adhesion * p.magFalloff * (1.0 - 1.0 / (1.0 + g / p.magFalloff))
 
 
 def friction_limit_N(p: P, h: float, fn_N: float) -> float:
@@ -369,7 +400,7 @@ def friction_limit_N(p: P, h: float, fn_N: float) -> float:
 def contact_update(p: P, h: float, s: float, demand: float, cs: ContactState) -> str:
     """Discrete foot events before a step: "caught", "released" or ""."""
     if p.lawHeld > 0.5:
-        if cs.held and h > p.capture:
+        if cs.held and magnet_gap_m(p, h) > p.capture:
             cs.held = False
             cs.armed = False
             return "released"
@@ -399,14 +430,29 @@ def catch_impulse(p: P, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     rigid; on M alone it would spin the 2 g foot instead of stopping the vehicle. The thigh's slide
     enters as the implicit step over CATCH_S would have it, CATCH_S b_k + CATCH_S^2 k_k: a soft
     thigh (Table IV) lets the body run on into the spring, a very stiff one stops it with the foot.
+
+    The tangential part is limited by Coulomb friction (foot_mu): when stopping the foot along the
+    wall needs a shear impulse beyond foot_mu times the normal one, the impulse is redone at that
+    limit, (n + sign(P_t) foot_mu t) lambda with lambda stopping the normal motion alone, and the
+    foot keeps skidding along the wall (the held step's friction then slows it: the skid is the
+    anchor's slide). The magnet's own press over the catch (adhesion x CATCH_S, ~1 mN s against the
+    impact's ~0.1 N s) is left out of the normal impulse.
     """
     _, vel, J, _ = point_kin(q, qd, point_segments(p, "foot"))
     A = mass_matrix(p, q)
     A[3:7, 3:7] += CATCH_S * np.diag(p.b)
     A[E, E] += CATCH_S * p.bThigh + CATCH_S**2 * p.kThigh
     AiJt = np.linalg.solve(A, J.T)
-    lam = np.linalg.solve(J @ AiJt, vel)
-    return qd - AiJt @ lam
+    W = J @ AiJt
+    lam = np.linalg.solve(W, vel)
+    impulse = -lam  # on the foot, world axes [N s]
+    pn, pt = float(impulse @ p.n), float(impulse @ p.t)
+    if not math.isinf(p.footMu) and abs(pt) > p.footMu * max(pn, 0.0):
+        d = p.n + math.copysign(p.footMu, pt) * p.t
+        wn = float(p.n @ W @ d)
+        vn = float(vel @ p.n)
+        impulse = (-vn / wn) * d if (wn > 0.0 and vn < 0.0) else np.zeros(2)
+    return qd + AiJt @ impulse
 
 
 def step(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, dt: float):
@@ -416,14 +462,16 @@ def step(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, dt:
     if event == "caught" and p.lawHeld > 0.5:
         qd = catch_impulse(p, q, qd)
     cs.saturated = cs.slipping = False
-    for first in (True, False):
+    for pass_ in range(3):
+        first = pass_ == 0
         f, D, info = forces(p, q, qd, u, cs, dt)
         A = mass_matrix(p, q) + dt * D
         qd_new = qd + dt * np.linalg.solve(A, f)
         # The foot force the step applied: the implicit terms act on the velocity change (C footApplied).
         _, vel, _, _ = point_kin(q, qd_new, point_segments(p, "foot"))
         sd_end = float(vel @ p.t)
-        info["fn"] -= info["dn_imp"] * (float(vel @ p.n) - info["hd"])
+        hd_end = float(vel @ p.n)
+        info["fn"] -= info["dn_imp"] * (hd_end - info["hd"])
         info["ft"] -= info["ds_imp"] * (sd_end - info["sd"])
         info["demand"] = cs.demand_N = max(0.0, -info["fn"])
         if first and p.lawHeld > 0.5 and cs.held:
@@ -439,6 +487,11 @@ def step(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, dt:
             cs.saturated = cs.demand_N > magnet_capacity_N(p, info["h"], cs.slip_ft_N if cs.slipping else info["ft"])
             if cs.saturated or cs.slipping:
                 continue
+        if pass_ == 1 and cs.saturated and hd_end < 0.0 and info["h"] + dt * hd_end <= touch_stretch_m(p):
+            # The capacity's pull drives the foot into the wall: the pull is not at its limit after
+            # all (the sliding shear eased the peel). Redo the step holding it (C ffsimPlantStep).
+            cs.saturated = False
+            continue
         break
     if cs.slipping:
         # Where the stick spring alone asks more than the limit, its anchor slips to where the spring

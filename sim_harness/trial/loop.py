@@ -60,6 +60,11 @@ FINE_AFTER_CATCH_S = 5e-3
 ATT_ANGLE_PID = (6.0, 3.0, 20.0)
 ATT_RATE_PID = (250.0, 500.0, 2.5, 33.3)
 ATT_DT_S = 1.0 / 500.0
+#: The energy guard [J]: mechanical energy less the input work may rise by at most this above its
+#: lowest value so far (csrc/loop.c). A quarter of the smallest energy that decides an outcome, the
+#: ~20 mJ the flip needs at 1 m/s (issue 21), and five times the largest numerical rise seen in
+#: the default trials (1.1 mJ, flip-only at 0.5 m/s; tests/sim_harness/trial/test_trial.py).
+ENERGY_TOL_J = 5e-3
 
 
 @dataclass(frozen=True)
@@ -162,8 +167,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         push = float(sum(motor_f)) * float(zb @ d) - af.total_mass_kg * G_MPS2 * float(d[1])
         drag_N = max(0.0, push)
     loop_cfg.dragC_kgpm = drag_N / speed**2
-    ke0 = 0.5 * af.total_mass_kg * float(qd0[0] ** 2 + qd0[1] ** 2)
-    loop_cfg.energyTol_J = 0.05 + 0.5 * ke0
+    loop_cfg.energyTol_J = ENERGY_TOL_J
 
     p_c = ffi.new("double[]", p.tolist())
     sim = ffi.new("ffsimLoop_t *")

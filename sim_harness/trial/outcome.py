@@ -23,7 +23,7 @@ from sim_harness.core.binding import CoreParams
 SETTLED_RATE_DPS = CoreParams.perchRate_dps  # the core's default perchRate (ffAdapterParamsDefault)
 SETTLED_HOLD_S = CoreParams.perchHold_s  # the core's default perchHold
 DIVERGED_REASONS = {1: "the state became non-finite", 2: "the state ran away (speed > 1e4)",
-                    3: "mechanical energy rose above the start energy plus the input work"}
+                    3: "mechanical energy less the input work rose above its lowest value so far"}
 
 
 def classify(t_s: np.ndarray, theta_rad: np.ndarray, pitch_rate_radps: np.ndarray, held: np.ndarray,

@@ -98,7 +98,7 @@ def test_that_the_magnets_capacity_falls_with_the_gap():
 
 def test_that_a_release_counts_the_pull_that_opened_the_magnet():
     # Issue 11 defect 2's second half: the step that trips a release is in the peak. A release needs
-    # the pull at the magnet's capacity (1 N at contact, 0.94 N at the 0.05 mm its spring allows).
+    # the pull at the magnet's capacity (1 N while touching, whatever the contact stiffness).
     res = run_trial(TrialConfig(v0_mps=2.0, strategy="flip", **LEVEL), record=False)
     assert res.metrics["releases"] >= 1
     assert res.metrics["peak_magnet_demand_N"] > 0.9 * res.config.adhesion_N
