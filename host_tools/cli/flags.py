@@ -17,7 +17,8 @@ SIM_FLAGS: dict[str, str] = {
     "model": "--model", "strategy": "--strategy", "v0_mps": "--v0", "wall_alpha_deg": "--wall",
     "impact_pitch_deg": "--pitch", "approachPitch_deg": "--pitch", "kp": "--kp", "kd": "--kd",
     "pdFullScale_N": "--pd-full-scale", "adhesion_N": "--adhesion", "foot_mu": "--foot-mu", "airframe": "--airframe",
-    "contact_law": "--contact-law", "thrust_map": "--thrust-map", "motor_tau_s": "--motor-tau",
+    "contact_law": "--contact-law", "thrust_map": "--thrust-map", "motor_tau_up_s": "--motor-tau-up",
+    "motor_tau_down_s": "--motor-tau-down",
     "duration_s": "--duration", "seed": "--seed", "tie": "--tie", "thigh_k_N_per_m": "--thigh-k", "thigh_b_Ns_per_m": "--thigh-b",
 }
 

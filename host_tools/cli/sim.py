@@ -70,8 +70,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"bending, about 0.017 N m/rad) (default {d.tie})")
     parser.add_argument("--thrust-map", default=d.thrust_map, dest="thrust_map",
                         help=f"app-config | linear | foerster (default {d.thrust_map})")
-    parser.add_argument("--motor-tau", type=float, default=d.motor_tau_s, dest="motor_tau",
-                        help=f"motor lag [s] (default {d.motor_tau_s:g})")
+    parser.add_argument("--motor-tau-up", type=float, default=d.motor_tau_up_s, dest="motor_tau_up",
+                        help=f"motor lag while a rotor's thrust rises [s] (default {d.motor_tau_up_s:g})")
+    parser.add_argument("--motor-tau-down", type=float, default=d.motor_tau_down_s, dest="motor_tau_down",
+                        help=f"motor lag while it falls, the spin-down after the cut [s] (default {d.motor_tau_down_s:g})")
+    parser.add_argument("--motor-tau", type=float, default=None, dest="motor_tau",
+                        help="one motor lag for both directions [s] (the old single time constant; overrides "
+                             "--motor-tau-up and --motor-tau-down)")
     parser.add_argument("--thigh-k", type=float, default=None, dest="thigh_k",
                         help="the thigh's axial spring [N/m] (default: rigid, as the paper's multilink chain; "
                              "paper Table IV's leg springs: 20, 15, 10)")
@@ -122,7 +127,8 @@ def _build_configs(args: argparse.Namespace):
         cfg = TrialConfig(
             model=args.model, strategy=s, v0_mps=args.v0, wall_alpha_deg=args.wall, core=replace(core, strategy=s),
             seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
-            adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_s=args.motor_tau, duration_s=args.duration,
+            adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_up_s=args.motor_tau if args.motor_tau is not None else args.motor_tau_up,
+            motor_tau_down_s=args.motor_tau if args.motor_tau is not None else args.motor_tau_down, duration_s=args.duration,
             airframe=args.airframe, contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
             thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
         )

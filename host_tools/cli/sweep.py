@@ -9,6 +9,7 @@ finished trials; a larger --trials adds trials to every point.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -128,7 +129,7 @@ def scatter_and_nominal(args: argparse.Namespace) -> tuple[Scatter, Nominal | No
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"duration: {args.duration} s must be > 0")
     base = Nominal.from_trial_defaults()
-    return scatter, Nominal(base.impact_pitch_deg, base.adhesion_N, base.motor_tau_s, args.duration)
+    return scatter, dataclasses.replace(base, duration_s=args.duration)
 
 
 def plot_formats(text: str) -> tuple[str, ...]:

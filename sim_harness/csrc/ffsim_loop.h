@@ -36,7 +36,8 @@ typedef struct {
   double dtCoarse_s, dtFine_s;  /* plant steps away from / near contact [s] */
   double fineGap_m;             /* foot or body closer than this to the wall -> fine steps [m] */
   double fineAfterCatch_s;      /* fine steps this long after the foot is caught [s] */
-  double motorTau_s;            /* first-order motor lag [s] */
+  double motorTauUp_s;          /* first-order motor lag while a rotor's thrust rises [s] */
+  double motorTauDown_s;        /* ... and while it falls (the spin-down after the cut) [s] */
   int thrustMap;                /* 0 linear (thrustMax_N per motor), 1 Foerster 2015 quadratic */
   double thrustMax_N;           /* linear map: thrust at ratio 1 [N] */
   double minRatio;              /* linear map: ratios below give no thrust */
@@ -70,7 +71,8 @@ typedef struct {
   int catches, releases;
   double firstCatch_s, firstRelease_s;
   double divergeT_s;
-  double motorDt, motorK;  /* cached lag factor for the last step size */
+  double motorDt, motorKUp, motorKDown; /* cached lag factors (rising, falling) for the last step size */
+  double rotorWorkAfterContact_J; /* work of the rotors' thrust on the chain from the first catch on [J] */
   long fineSteps, coarseSteps; /* plant steps taken, by size */
   int upperMs;            /* a body corner touched above the held foot during the last millisecond */
   double peakDemand_N;    /* largest magnet demand seen at any step [N] */
@@ -95,6 +97,8 @@ void ffsimLoopInit(ffsimLoop_t *sim, const double *p, const double q[FFSIM_NQ], 
 
 /** Thrust of one rotor for a command ratio 0..1 under cfg's map [N]. */
 double ffsimMotorThrust(const ffsimLoopConfig_t *cfg, double ratio);
+/** One first-order lag step of a rotor's thrust f_N towards target_N, with the factor of its direction. */
+double ffsimMotorLag(double f_N, double target_N, double kUp, double kDown);
 /** Electrical power of one rotor at thrust_N [W]. */
 double ffsimMotorPower(const ffsimLoopConfig_t *cfg, double thrust_N);
 /**

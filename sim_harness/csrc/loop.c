@@ -24,6 +24,11 @@ double ffsimMotorThrust(const ffsimLoopConfig_t *cfg, double ratio) {
   return cfg->thrustScale * ratio * cfg->thrustMax_N;
 }
 
+double ffsimMotorLag(double f_N, double target_N, double kUp, double kDown) {
+  /* Spin-up and spin-down have their own time constants (a brushed motor is driven up, coasts down). */
+  return f_N + (target_N > f_N ? kUp : kDown) * (target_N - f_N);
+}
+
 double ffsimMotorPower(const ffsimLoopConfig_t *cfg, double thrust_N) {
   if (!(thrust_N > 0.0)) {
     return 0.0;
@@ -131,12 +136,12 @@ static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopCo
     }
     if (dt != sim->motorDt) {
       sim->motorDt = dt;
-      sim->motorK = 1.0 - exp(-dt / cfg->motorTau_s);
+      sim->motorKUp = 1.0 - exp(-dt / cfg->motorTauUp_s);
+      sim->motorKDown = 1.0 - exp(-dt / cfg->motorTauDown_s);
     }
-    double kMotor = sim->motorK;
     ffsimInput_t u;
     for (int i = 0; i < 4; i++) {
-      sim->motorF_N[i] += kMotor * (target[i] - sim->motorF_N[i]);
+      sim->motorF_N[i] = ffsimMotorLag(sim->motorF_N[i], target[i], sim->motorKUp, sim->motorKDown);
       u.thrust_N[i] = sim->motorF_N[i];
     }
     /* Air drag along the flight until the foot first touches (the impact stops the flight). */
@@ -180,6 +185,10 @@ static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopCo
       }
     }
     sim->extWork_J += x->extPower_W * dt;
+    if (sim->firstCatch_s >= 0.0) {
+      /* From the first catch on the drag is off: the input work is the rotors' alone. */
+      sim->rotorWorkAfterContact_J += x->extPower_W * dt;
+    }
     int bad = stateBad(x);
     if (bad) {
       sim->diverged = bad;

@@ -25,7 +25,7 @@ int ffsimSimplifiedLoopRun(ffsimSimpLoop_t *sim, const ffsimLoopConfig_t *cfg, c
   const double g = sim->plantParams[4], m = sim->plantParams[0], L0 = sim->plantParams[1];
   const double dt = 1e-3;
   const int sub = 10; /* RK4 steps of 0.1 ms per millisecond */
-  double kMotor = 1.0 - exp(-dt / cfg->motorTau_s);
+  double kUp = 1.0 - exp(-dt / cfg->motorTauUp_s), kDown = 1.0 - exp(-dt / cfg->motorTauDown_s);
   for (int k = 0; k < nTicks; k++) {
     double *c = coreRec + (size_t)k * FFSIM_C_COUNT;
     if (ffsimCoreTick(core, &sim->imu, sim->tick, sim->t_s, sim->motorCmd, &sim->holdCmd, &sim->approachRatio, c)) {
@@ -35,10 +35,10 @@ int ffsimSimplifiedLoopRun(ffsimSimpLoop_t *sim, const ffsimLoopConfig_t *cfg, c
     for (int ms = 0; ms < 10; ms++) {
       double power = 0.0;
       for (int i = 0; i < 4; i++) {
-        sim->motorF_N[i] += kMotor * (ffsimMotorThrust(cfg, sim->motorCmd[i]) - sim->motorF_N[i]);
+        sim->motorF_N[i] = ffsimMotorLag(sim->motorF_N[i], ffsimMotorThrust(cfg, sim->motorCmd[i]), kUp, kDown);
         power += ffsimMotorPower(cfg, sim->motorF_N[i]);
       }
-      sim->hold += kMotor * (sim->holdCmd - sim->hold);
+      sim->hold = ffsimMotorLag(sim->hold, sim->holdCmd, kUp, kDown);
       power += sim->hold * 4.0 * ffsimMotorPower(cfg, ffsimMotorThrust(cfg, sim->approachRatio));
       double thrust = sim->motorF_N[1] + sim->motorF_N[2];
       double pitch, pitchRate, a[2] = {0.0, 0.0}, fnWall = 0.0, theta;

@@ -115,12 +115,15 @@ class Rotors:
     thrust_max_N: float = 0.12  # per motor, firmware THRUST_MAX (battery compensation on)
     #: Commands below this ratio give 0 PWM under battery compensation (docs/firmware.md, "Thrust").
     min_ratio: float = 0.107
-    #: First-order lag of each rotor's thrust, spin-up and the spin-down after the cut alike [s].
-    #: Published values for the Crazyflie run from 12.5 ms (simulators' defaults) to 145-180 ms
-    #: (identified and measured); no spin-down measurement of this vehicle exists.
-    #: Default 50 ms, inside that range (not measured; the study's sensitivity table halves and
-    #: doubles it, and it moves the flip-and-flap limit more than any other constant).
-    tau_s: float = 0.05
+    #: First-order lag of each rotor's thrust while it rises [s]. CrazyS's Crazyflie 2 model
+    #: (Silano et al. 2018, rotors_description/urdf/crazyflie2.xacro: time_constant_up 0.0125 s,
+    #: RotorS's default 1/80 s): a simulator's figure, not an identification of this vehicle.
+    tau_up_s: float = 0.0125
+    #: ... and while it falls, the spin-down after the cut [s]: the same model's time_constant_down,
+    #: 0.025 s (RotorS's 1/40 s). A brushed motor is driven up but coasts down, so the fall is the
+    #: slower one. Unmeasured for this vehicle: the project's notes give published Crazyflie values
+    #: up to 145-180 ms, and the sensitivity table brackets it from 25 to 180 ms.
+    tau_down_s: float = 0.025
     #: Electrical power of one motor at full thrust [W]. Ours: paper Sec. V's 12 W near 80 %
     #: throttle for four motors -> 12 / (4 * 0.8^1.5) = 4.2 W, with P ~ F^1.5 (momentum theory).
     power_full_W: float = 4.2
@@ -265,8 +268,9 @@ class Airframe:
         r = self.rotors
         if r.thrust_map not in ("linear", "foerster"):
             raise UsageError(f"rotors.thrust_map must be 'linear' or 'foerster', got {r.thrust_map!r}")
-        if not (0.001 <= r.tau_s <= 1.0):
-            raise UsageError(f"rotors.tau_s (motor_tau_s) must be in [0.001, 1] s, got {r.tau_s}")
+        for fname in ("tau_up_s", "tau_down_s"):
+            if not (0.001 <= getattr(r, fname) <= 1.0):
+                raise UsageError(f"rotors.{fname} (motor_{fname}) must be in [0.001, 1] s, got {getattr(r, fname)}")
         if not (r.thrust_max_N > 0.0 and r.arm_m > 0.0):
             raise UsageError("rotors: thrust_max_N and arm_m must be > 0")
 

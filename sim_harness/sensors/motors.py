@@ -3,7 +3,8 @@
 Thrust maps (docs/firmware.md, "Thrust"): "linear", the firmware's battery-compensated map,
 thrust = ratio * THRUST_MAX (0.12 N per motor), commands below 10.7 % give no thrust; "foerster",
 Foerster 2015's static fit F(u) = 2.130295e-11 u^2 + 1.032633e-6 u + 5.484560e-4 N, u = ratio * 65535.
-Both times `thrust_scale` (battery state). Lag: dF/dt = (F_cmd - F) / motor_tau_s, exact per step.
+Both times `thrust_scale` (battery state). Lag: dF/dt = (F_cmd - F) / tau, exact per step, with
+tau = motor_tau_up_s while the thrust rises and motor_tau_down_s while it falls (airframe.Rotors).
 Electrical power: P = power_full_W * (F / F_full)^1.5 per motor (momentum theory), power_full_W from
 the paper's 12 W near 80 % throttle (airframe.Rotors).
 """
@@ -64,9 +65,11 @@ def full_thrust_N(rotors: Rotors) -> float:
     return thrust_N(rotors, 1.0)
 
 
-def lag_step(f_N: float, f_cmd_N: float, dt_s: float, tau_s: float) -> float:
-    """One exact first-order lag step for a command held over dt."""
-    return f_N + (1.0 - math.exp(-dt_s / tau_s)) * (f_cmd_N - f_N)
+def lag_step(f_N: float, f_cmd_N: float, dt_s: float, tau_up_s: float, tau_down_s: float) -> float:
+    """One exact first-order lag step for a command held over dt, with the time constant of the
+    thrust's direction (the C twin is csrc/loop.c ffsimMotorLag)."""
+    tau = tau_up_s if f_cmd_N > f_N else tau_down_s
+    return f_N + (1.0 - math.exp(-dt_s / tau)) * (f_cmd_N - f_N)
 
 
 def power_W(rotors: Rotors, f_N: float) -> float:
@@ -77,7 +80,8 @@ def power_W(rotors: Rotors, f_N: float) -> float:
 
 def fill_c_config(cfg, rotors: Rotors, thrust_scale: float) -> None:
     """Write the rotor fields of a cffi ffsimLoopConfig_t."""
-    cfg.motorTau_s = rotors.tau_s
+    cfg.motorTauUp_s = rotors.tau_up_s
+    cfg.motorTauDown_s = rotors.tau_down_s
     cfg.thrustMap = 1 if rotors.thrust_map == "foerster" else 0
     cfg.thrustMax_N = full_thrust_N(rotors)
     cfg.minRatio = rotors.min_ratio

@@ -131,7 +131,7 @@ class Scatter:
             "v0_offset_mps": "v0_mps = v_nominal_mps + x (at least 0.05 m/s)",
             "impact_pitch_offset_deg": "impact_pitch_deg = nominal + x",
             "adhesion_factor": "adhesion_N = nominal * x",
-            "motor_tau_factor": "motor_tau_s = nominal * x",
+            "motor_tau_factor": "motor_tau_up_s and motor_tau_down_s = nominal * x",
             "thrust_scale": "thrust_scale = x",
             "imu_noise_scale": "imu_noise_scale = x",
             "imu_bias_scale": "imu_bias_scale = x",
@@ -146,7 +146,8 @@ class Nominal:
 
     impact_pitch_deg: float
     adhesion_N: float
-    motor_tau_s: float
+    motor_tau_up_s: float
+    motor_tau_down_s: float
     duration_s: float
 
     @classmethod
@@ -156,6 +157,7 @@ class Nominal:
         return cls(
             impact_pitch_deg=float(defaults["impact_pitch_deg"]),
             adhesion_N=float(defaults["adhesion_N"]),
-            motor_tau_s=float(defaults["motor_tau_s"]),
+            motor_tau_up_s=float(defaults["motor_tau_up_s"]),
+            motor_tau_down_s=float(defaults["motor_tau_down_s"]),
             duration_s=float(defaults["duration_s"]),
         )

@@ -38,7 +38,8 @@ class TrialSpec:
     v0_mps: float
     impact_pitch_deg: float
     adhesion_N: float
-    motor_tau_s: float
+    motor_tau_up_s: float
+    motor_tau_down_s: float
     thrust_scale: float
     imu_noise_scale: float
     imu_bias_scale: float
@@ -80,7 +81,8 @@ def make_spec(point: SweepPoint, trial_index: int, seed: int, scatter: Scatter,
         v0_mps=max(0.05, point.v_nominal_mps + dv),
         impact_pitch_deg=nominal.impact_pitch_deg + dpitch,
         adhesion_N=nominal.adhesion_N * adhesion,
-        motor_tau_s=nominal.motor_tau_s * tau,
+        motor_tau_up_s=nominal.motor_tau_up_s * tau,
+        motor_tau_down_s=nominal.motor_tau_down_s * tau,
         thrust_scale=thrust,
         imu_noise_scale=noise,
         imu_bias_scale=bias,
@@ -113,7 +115,8 @@ def trial_config(spec: TrialSpec) -> TrialConfig:
         seed=spec.seed,
         impact_pitch_deg=spec.impact_pitch_deg,
         adhesion_N=spec.adhesion_N,
-        motor_tau_s=spec.motor_tau_s,
+        motor_tau_up_s=spec.motor_tau_up_s,
+        motor_tau_down_s=spec.motor_tau_down_s,
         thrust_scale=spec.thrust_scale,
         imu_noise_scale=spec.imu_noise_scale,
         imu_bias_scale=spec.imu_bias_scale,

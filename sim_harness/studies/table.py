@@ -27,7 +27,7 @@ POINT_COLUMNS: tuple[str, ...] = (
     "kp", "kd", "leg_stiffness_scale", "impact_acc_g",
 )
 SPEC_COLUMNS: tuple[str, ...] = (
-    "seed", "v0_mps", "impact_pitch_deg", "adhesion_N", "motor_tau_s", "thrust_scale",
+    "seed", "v0_mps", "impact_pitch_deg", "adhesion_N", "motor_tau_up_s", "motor_tau_down_s", "thrust_scale",
     "imu_noise_scale", "imu_bias_scale",
 )
 COLUMNS: tuple[str, ...] = POINT_COLUMNS + SPEC_COLUMNS + ("outcome", "reason") + METRIC_COLUMNS
@@ -51,7 +51,8 @@ def trial_row(spec: TrialSpec, out: TrialOutcome) -> dict[str, Any]:
         "v_nominal_mps": p.v_nominal_mps, "kp": p.kp, "kd": p.kd,
         "leg_stiffness_scale": p.leg_stiffness_scale, "impact_acc_g": p.impact_acc_g,
         "seed": spec.seed, "v0_mps": spec.v0_mps, "impact_pitch_deg": spec.impact_pitch_deg,
-        "adhesion_N": spec.adhesion_N, "motor_tau_s": spec.motor_tau_s,
+        "adhesion_N": spec.adhesion_N, "motor_tau_up_s": spec.motor_tau_up_s,
+        "motor_tau_down_s": spec.motor_tau_down_s,
         "thrust_scale": spec.thrust_scale, "imu_noise_scale": spec.imu_noise_scale,
         "imu_bias_scale": spec.imu_bias_scale, "outcome": out.outcome,
         "reason": out.reason.replace("\n", " "),

@@ -52,7 +52,10 @@ class TrialConfig:
     # Coulomb friction coefficient of the held foot on the wall; None: the airframe's (airframe.Contact.foot_mu,
     # inf: no limit, the paper's hypothesis d); math.inf: no limit
     foot_mu: float | None = None
-    motor_tau_s: float = 0.05  # first-order motor lag
+    # First-order motor lags while the thrust rises and while it falls (the spin-down after the cut)
+    # [s]; defaults from CrazyS's Crazyflie 2 model (airframe.Rotors, where their sources are).
+    motor_tau_up_s: float = 0.0125
+    motor_tau_down_s: float = 0.025
     thrust_scale: float = 1.0  # battery state: thrust = scale * map(command)
     imu_noise_scale: float = 1.0  # x datasheet noise densities (0: the samples repeat and the core aborts, sensor_stuck)
     imu_bias_scale: float = 1.0  # x our residual-bias sigmas (imu.py)
@@ -95,7 +98,8 @@ class TrialConfig:
             if self.model != "multilink" or self.contact_law != "held":
                 raise UsageError(f"foot_mu: the friction limit belongs to the multilink model's held contact law, "
                                  f"not to model {self.model} with contact_law {self.contact_law}")
-        _check_range("motor_tau_s", self.motor_tau_s, 0.001, 1.0, "s")
+        _check_range("motor_tau_up_s", self.motor_tau_up_s, 0.001, 1.0, "s")
+        _check_range("motor_tau_down_s", self.motor_tau_down_s, 0.001, 1.0, "s")
         _check_range("thrust_scale", self.thrust_scale, 0.0, 2.0, "")
         _check_range("imu_noise_scale", self.imu_noise_scale, 0.0, 100.0, "")
         _check_range("imu_bias_scale", self.imu_bias_scale, 0.0, 100.0, "")

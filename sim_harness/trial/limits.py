@@ -87,7 +87,7 @@ SENSITIVITY: dict[str, str] = {
     "magnet adhesion": "adhesion_N",
     "leg joint impedance (k and b of every joint)": "leg_stiffness_scale",
     "tie root hinge j3 (k and b)": "tie_stiffness_scale",
-    "rotor spin-down time constant": "motor_tau_s",
+    "rotor spin-down time constant": "motor_tau_down_s",
     "wall contact stiffness and damping": "contact_scale",
     "impact pitch": "impact_pitch_deg",
 }

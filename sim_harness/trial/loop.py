@@ -10,7 +10,8 @@ tests/sim_harness/plants/test_multilink_convergence.py).
 Approach (before contact), flown as the firmware flies it: the core's setpointThrust goes to every
 motor through the firmware's attitude PID and mixer (csrc/loop.c attitudeStep, gains below), each
 motor's 16-bit command through the thrust map that firmware_app/app-config selects
-(sensors/motors.py), each rotor lagging with motor_tau_s, thrust along body z at the rotors. Nothing
+(sensors/motors.py), each rotor lagging with motor_tau_up_s / motor_tau_down_s as its thrust
+rises / falls, thrust along body z at the rotors. Nothing
 holds the weight: a command whose vertical component is short of the weight sinks, and the trial
 reports the pitch, normal speed and vertical drift it actually reached at the first touch. Along
 the flight the premise is the paper's steady dash at v0: an air drag -c (v.d)|v.d| along the
@@ -18,7 +19,8 @@ flight direction d with c set so that the commanded thrust's component along d b
 (zero where that component is not positive), acting until the foot first touches. The trial starts
 from that steady flight trimmed: the rate loop's integral holds the front/rear split whose moment
 about the composite CoM is zero (_approach_trim), as the flight before the approach leaves it. After the cut
-the rotors spin down with motor_tau_s; no other force remains.
+the rotors spin down with motor_tau_down_s; no other force remains. The rotors' work on the chain
+from the first catch on is the metric rotor_work_after_contact_J.
 
 Simplified: the paper engineer's plant (sim_harness.plants.simplified) in the same loop (see
 run_simplified).
@@ -81,6 +83,7 @@ class RawRun:
     first_release_t_s: float
     electrical_energy_J: float
     peak_demand_N: float  # over every plant step, not only the 1 kHz records
+    rotor_work_after_contact_J: float  # the rotors' work on the chain from the first catch on
     contact_t_s: float  # planned foot contact time
     steps: tuple  # (fine, coarse) plant steps
     airframe: Airframe
@@ -90,11 +93,11 @@ class RawRun:
 
 
 def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, contact_law: str,
-                   motor_tau_s: float, thrust_map: str, contact_scale: float = 1.0,
+                   motor_tau_s: tuple[float, float], thrust_map: str, contact_scale: float = 1.0,
                    foot_mu: float | None = None, thigh_k_N_per_m: float | None = None,
                    thigh_b_Ns_per_m: float | None = None) -> Airframe:
     """The airframe with the trial's adhesion, contact law, leg scale, thigh, foot friction (None:
-    the airframe's) and motor settings."""
+    the airframe's) and motor settings (motor_tau_s: spin-up and spin-down time constants [s])."""
     af = airframe_by_name(name)
     s = leg_stiffness_scale
     joints = tuple(replace(j, k_Nm_per_rad=j.k_Nm_per_rad * s, b_Nms_per_rad=j.b_Nms_per_rad * s) for j in af.joints)
@@ -109,12 +112,13 @@ def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, con
                         kn_N_per_m=af.contact.kn_N_per_m * contact_scale,
                         hold_dn_Ns_per_m=af.contact.hold_dn_Ns_per_m * contact_scale,
                         body_dn_Ns_per_m=af.contact.body_dn_Ns_per_m * contact_scale),
-        rotors=replace(af.rotors, tau_s=motor_tau_s, thrust_map=motor_model.resolve_thrust_map(thrust_map)),
+        rotors=replace(af.rotors, tau_up_s=motor_tau_s[0], tau_down_s=motor_tau_s[1], thrust_map=motor_model.resolve_thrust_map(thrust_map)),
     )
 
 
 def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
-    af = trial_airframe(cfg.airframe, cfg.leg_stiffness_scale, cfg.adhesion_N, cfg.contact_law, cfg.motor_tau_s,
+    af = trial_airframe(cfg.airframe, cfg.leg_stiffness_scale, cfg.adhesion_N, cfg.contact_law,
+                        (cfg.motor_tau_up_s, cfg.motor_tau_down_s),
                         cfg.thrust_map, cfg.contact_scale, cfg.foot_mu, cfg.thigh_k_N_per_m,
                         cfg.thigh_b_Ns_per_m)
     j3 = cable_tie_hinge(af) if cfg.tie == "cable-tie" else af.joints[2]
@@ -188,7 +192,8 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         rec=rec[: ran * 10], core=core_rec[:ran], diverged=int(sim.diverged), diverge_t_s=float(sim.divergeT_s),
         catches=int(sim.catches), releases=int(sim.releases), first_catch_t_s=float(sim.firstCatch_s),
         first_release_t_s=float(sim.firstRelease_s), electrical_energy_J=float(sim.elecEnergy_J),
-        peak_demand_N=float(sim.peakDemand_N), contact_t_s=cfg.approach_s, airframe=af, params=p, v_normal_mps=v_n,
+        peak_demand_N=float(sim.peakDemand_N), rotor_work_after_contact_J=float(sim.rotorWorkAfterContact_J),
+        contact_t_s=cfg.approach_s, airframe=af, params=p, v_normal_mps=v_n,
         steps=(int(sim.fineSteps), int(sim.coarseSteps)),
         impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None,
     )
@@ -308,6 +313,7 @@ def _metrics(raw: RawRun, lib, t, R, C) -> dict:
         "peak_thigh_extension_m": float(max(0.0, thigh_e.max())),
         "thrust_on_s": float(np.count_nonzero(rear_on & (C("PHASE") >= lib.FF_PHASE_FLIP)) / 100.0),
         "electrical_energy_J": raw.electrical_energy_J,
+        "rotor_work_after_contact_J": raw.rotor_work_after_contact_J,
         "contact_t_s": raw.first_catch_t_s if raw.first_catch_t_s >= 0 else None,
         "impact_detect_t_s": detect_t,
         "impact_detect_delay_s": (detect_t - raw.first_catch_t_s) if (detect_t is not None and raw.first_catch_t_s >= 0) else None,
@@ -370,7 +376,9 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
         rec=rec, core=core_rec, diverged=int(sim.diverged), diverge_t_s=float(sim.t_s) if sim.diverged else -1.0,
         catches=1 if sim.inContact else 0, releases=int(sim.detached), first_catch_t_s=cfg.approach_s if sim.inContact else -1.0,
         first_release_t_s=float(sim.detachT_s) if sim.detached else -1.0, electrical_energy_J=float(sim.elecEnergy_J),
-        peak_demand_N=float(rec[:, lib.FFSIM_R_DEMAND].max()) if rec.size else 0.0, contact_t_s=cfg.approach_s, airframe=af, params=np.array(list(sim.plantParams)), v_normal_mps=cfg.v0_mps,
+        peak_demand_N=float(rec[:, lib.FFSIM_R_DEMAND].max()) if rec.size else 0.0,
+        rotor_work_after_contact_J=float(sim.x[5]),  # the plant integrates the thrust's work from contact
+        contact_t_s=cfg.approach_s, airframe=af, params=np.array(list(sim.plantParams)), v_normal_mps=cfg.v0_mps,
         steps=(0, int(ran) * 10 * 10),
     )
 

@@ -31,8 +31,27 @@ def test_that_the_foerster_map_is_about_0_16_newton_at_full():
 def test_that_the_lag_step_is_exact_for_a_held_command():
     f = 0.0
     for _ in range(100):
-        f = motors.lag_step(f, 0.1, 1e-3, 0.05)
+        f = motors.lag_step(f, 0.1, 1e-3, 0.05, 0.05)
     assert f == pytest.approx(0.1 * (1 - math.exp(-0.1 / 0.05)), rel=1e-12)
+
+
+def test_that_spin_up_and_spin_down_follow_their_own_time_constants():
+    up, down = Rotors().tau_up_s, Rotors().tau_down_s
+    assert down > up  # a brushed motor is driven up and coasts down (airframe.Rotors' sources)
+    f = motors.lag_step(0.0, 0.1, 1e-3, up, down)
+    assert f == pytest.approx(0.1 * (1 - math.exp(-1e-3 / up)), rel=1e-12)
+    g = motors.lag_step(0.1, 0.0, 1e-3, up, down)
+    assert g == pytest.approx(0.1 * math.exp(-1e-3 / down), rel=1e-12)
+
+
+def test_that_the_c_motor_lag_is_motors_py():
+    require_core()
+    from sim_harness.core._ffcore import lib
+
+    k_up, k_down = 1 - math.exp(-1e-3 / 0.0125), 1 - math.exp(-1e-3 / 0.025)
+    for f, target in ((0.0, 0.1), (0.1, 0.0), (0.05, 0.05)):
+        assert lib.ffsimMotorLag(f, target, k_up, k_down) == pytest.approx(
+            motors.lag_step(f, target, 1e-3, 0.0125, 0.025), rel=1e-12, abs=1e-15)
 
 
 def test_that_power_at_full_thrust_is_the_documented_figure():

@@ -63,7 +63,7 @@ def test_that_no_scatter_puts_every_trial_at_the_nominal_conditions() -> None:
     point = grid_points(small_plan().grid, "multilink")[1]
     spec = make_spec(point, 5, 3, Scatter.none(), NOMINAL)
     assert spec.v0_mps == point.v_nominal_mps
-    assert (spec.impact_pitch_deg, spec.adhesion_N, spec.motor_tau_s) == (30.0, 1.0, 0.05)
+    assert (spec.impact_pitch_deg, spec.adhesion_N, spec.motor_tau_up_s, spec.motor_tau_down_s) == (30.0, 1.0, 0.0125, 0.025)
 
 
 def test_that_results_do_not_depend_on_the_job_count() -> None:

@@ -18,7 +18,7 @@ from sim_harness.studies.scatter import Nominal, Scatter
 from sim_harness.studies.specs import TrialOutcome, TrialSpec, make_spec
 
 
-NOMINAL = Nominal(impact_pitch_deg=30.0, adhesion_N=1.0, motor_tau_s=0.05, duration_s=3.0)
+NOMINAL = Nominal(impact_pitch_deg=30.0, adhesion_N=1.0, motor_tau_up_s=0.0125, motor_tau_down_s=0.025, duration_s=3.0)
 CALLS: list[tuple[int, int]] = []
 
 

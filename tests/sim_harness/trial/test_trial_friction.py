@@ -71,16 +71,20 @@ def test_that_a_weak_friction_lets_the_perched_vehicle_slide_down_the_wall():
     assert res.config.foot_mu == 0.3
 
 
+#: Issue 21's friction figures were taken with the old single 50 ms motor lag: the same here.
+ISSUE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05)
+
+
 def test_that_the_catch_skids_below_the_friction_it_needs_and_the_flip_changes():
     # The -30 deg wall's catch needs mu >= 1.67 to stop the foot along the wall: at 0.5 it skids
-    # millimetres and the flip's apex moves by degrees; with no limit the foot does not move.
-    stuck = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0), record=False).metrics
-    skid = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, foot_mu=0.5), record=False).metrics
+    # about 8 mm and the flip's apex moves by about 4.6 deg (issue 21); with no limit the foot stays.
+    stuck = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, **ISSUE_MOTORS), record=False).metrics
+    skid = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, foot_mu=0.5, **ISSUE_MOTORS), record=False).metrics
     assert stuck["foot_slide_m"] == 0.0
-    assert 3e-3 < skid["foot_slide_m"] < 3e-2
-    assert abs(skid["min_theta_deg"] - stuck["min_theta_deg"]) > 2.0
+    assert skid["foot_slide_m"] == pytest.approx(8e-3, abs=2e-3)
+    assert stuck["min_theta_deg"] - skid["min_theta_deg"] == pytest.approx(4.6, abs=1.0)
 
 
 def test_that_a_skidding_catch_turns_a_perch_into_a_slide_on_the_vertical_wall():
-    assert run_trial(TrialConfig(v0_mps=2.0), record=False).outcome == "perched"
-    assert run_trial(TrialConfig(v0_mps=2.0, foot_mu=0.5), record=False).outcome == "slid"
+    assert run_trial(TrialConfig(v0_mps=2.0, **ISSUE_MOTORS), record=False).outcome == "perched"
+    assert run_trial(TrialConfig(v0_mps=2.0, foot_mu=0.5, **ISSUE_MOTORS), record=False).outcome == "slid"
