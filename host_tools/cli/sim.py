@@ -62,7 +62,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Coulomb friction coefficient of the magnet foot on the wall (dimensionless, 0-10, "
                              "or inf: no limit, the paper's hypothesis; default: the airframe's, inf)")
     parser.add_argument("--airframe", default=d.airframe,
-                        help=f"parameter set: paper | crazyflie42 (default {d.airframe})")
+                        help=f"parameter set: crazyflie42 (one landing leg) | crazyflie42-four-legs (the paper's four, "
+                             f"the front pair landing) | paper (default {d.airframe})")
     parser.add_argument("--contact-law", default=d.contact_law, dest="contact_law",
                         help=f"held | printed (default {d.contact_law})")
     parser.add_argument("--tie", default=d.tie,

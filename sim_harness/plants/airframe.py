@@ -218,6 +218,10 @@ class Airframe:
     #: simplified model's leg spring (Table IV: (20, 0), (15, 0.4), (10, 0.8)) is the soft choice.
     thigh_k_N_per_m: float = RIGID_THIGH_K_N_PER_M
     thigh_b_Ns_per_m: float = RIGID_THIGH_B_NS_PER_M
+    #: How many legs land side by side and the planar chain stands for (each with its magnet): 1, or
+    #: the front pair (2) of the paper's four legs. The chain's masses, joint impedances and contact
+    #: stiffness and dampers are then the pair's sums; the trial's adhesion_N is per magnet.
+    landing_legs: int = 1
 
     @property
     def total_mass_kg(self) -> float:
@@ -237,6 +241,8 @@ class Airframe:
                 raise UsageError(f"airframe {self.name}: link {link.name}: length must be > 0 m, got {link.length_m}")
             if not (link.i_kgm2 > 0.0):
                 raise UsageError(f"airframe {self.name}: link {link.name}: inertia must be > 0 kg m^2")
+        if self.landing_legs not in (1, 2):
+            raise UsageError(f"airframe {self.name}: landing_legs must be 1 or 2 (the front pair), got {self.landing_legs}")
         if len(self.legs) != 4 or len(self.joints) != 4:
             raise UsageError(f"airframe {self.name}: the chain needs 4 leg links and 4 joints")
         for i, j in enumerate(self.joints, start=1):
@@ -328,7 +334,35 @@ def crazyflie42_airframe() -> Airframe:
     return replace(base, name="crazyflie42", body=replace(base.body, mass_kg=body_kg), legs=legs)
 
 
-AIRFRAMES = {"paper": paper_airframe, "crazyflie42": crazyflie42_airframe}
+def crazyflie42_four_legs_airframe() -> Airframe:
+    """The 42 g vehicle with the paper's four legs (Sec. II.B: "Each support foot of the quadrotor
+    has an extended-leg mechanism"; Sec. V, Fig. 8b: "the extended legs start to interact with the
+    wall"): at a wall the front pair lands side by side, a magnet each. In the plane the pair is one
+    chain carrying both legs (twice the parts' masses, their joints in parallel: twice k and b) and
+    both contacts in parallel (twice Kn and the contact dampers and stick spring; the trial doubles
+    the adhesion, airframe.landing_legs): they share the normal and shear load through the body
+    equally, as the symmetric pair does. The rear pair (5 g) rides in the body, 37 g, at its centre;
+    its pitch inertia stays the quadrotor's (the legs' spread left out, as for the one-leg chain).
+
+    Not the default: the paper does not say where the rear pair's legs point, and the plane has no
+    place for them but the body's centre, so the front pair's doubled mass moment goes untrimmed:
+    the approach's attitude loop cannot hold 30 deg and the vehicle meets the wall at about 35 deg
+    (tests/sim_harness/plants/test_four_legs.py). With the rear pair mirrored behind the body their
+    moments would cancel; that needs the body's CoM off its centre, which the chain does not carry."""
+    one = crazyflie42_airframe()
+    legs = tuple(replace(link, mass_kg=2.0 * link.mass_kg) for link in one.legs)
+    joints = tuple(replace(j, k_Nm_per_rad=2.0 * j.k_Nm_per_rad, b_Nms_per_rad=2.0 * j.b_Nms_per_rad) for j in one.joints)
+    c = one.contact
+    contact = replace(c, kn_N_per_m=2.0 * c.kn_N_per_m, dn_Ns_per_m=2.0 * c.dn_Ns_per_m, ds_Ns_per_m=2.0 * c.ds_Ns_per_m,
+                      hold_dn_Ns_per_m=2.0 * c.hold_dn_Ns_per_m, hold_ks_N_per_m=2.0 * c.hold_ks_N_per_m)
+    body_kg = 0.042 - 2.0 * sum(LEG_PARTS_KG.values())  # the front pair is the chain
+    return replace(one, name="crazyflie42-four-legs", body=replace(one.body, mass_kg=body_kg),
+                   legs=legs, joints=joints, contact=contact, landing_legs=2,
+                   thigh_k_N_per_m=2.0 * one.thigh_k_N_per_m, thigh_b_Ns_per_m=2.0 * one.thigh_b_Ns_per_m)
+
+
+AIRFRAMES = {"paper": paper_airframe, "crazyflie42": crazyflie42_airframe,
+             "crazyflie42-four-legs": crazyflie42_four_legs_airframe}
 
 
 def airframe_by_name(name: str) -> Airframe:

@@ -48,7 +48,7 @@ class TrialConfig:
     core: "CoreParams" = field(default_factory=_default_core)
     seed: int = 0
     impact_pitch_deg: float = 30.0  # nose-down pitch flown into the wall (Fig. 8: 30 deg); sets core.approachPitch_deg
-    adhesion_N: float = 1.0  # magnet pull-off capacity
+    adhesion_N: float = 1.0  # pull-off capacity of each landing leg's magnet (paper Sec. V: "about 1 N")
     # Coulomb friction coefficient of the held foot on the wall; None: the airframe's (airframe.Contact.foot_mu,
     # inf: no limit, the paper's hypothesis d); math.inf: no limit
     foot_mu: float | None = None
@@ -72,7 +72,9 @@ class TrialConfig:
     tie: str = "paper"
     tie_stiffness_scale: float = 1.0
     duration_s: float = 4.0  # simulated time after the start command (settling needs ~2 s after contact)
-    airframe: str = "crazyflie42"  # sim_harness.plants.airframe.AIRFRAMES; the paper's masses double-count the leg
+    # sim_harness.plants.airframe.AIRFRAMES: "crazyflie42" one landing leg; "crazyflie42-four-legs" the
+    # paper's four, the front pair landing; "paper" Sec. IV.C's masses (they double-count the leg)
+    airframe: str = "crazyflie42"
     contact_law: str = "held"  # "held" | "printed" (airframe.Contact.law)
     thrust_model: str = "motors"  # "motors": thrust at the rotors; "paper_torque": tau = 0.5 L_b F_t
     # "app-config": what firmware_app/app-config builds (sensors/motors.py) | "linear" (battery-compensated,

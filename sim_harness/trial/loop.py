@@ -107,7 +107,7 @@ def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, con
         thigh_k_N_per_m=af.thigh_k_N_per_m if thigh_k_N_per_m is None else thigh_k_N_per_m,
         thigh_b_Ns_per_m=(af.thigh_b_Ns_per_m if thigh_k_N_per_m is None else
                           0.0 if thigh_b_Ns_per_m is None else thigh_b_Ns_per_m),
-        contact=replace(af.contact, adhesion_N=adhesion_N, law=contact_law,
+        contact=replace(af.contact, adhesion_N=adhesion_N * af.landing_legs, law=contact_law,
                         foot_mu=af.contact.foot_mu if foot_mu is None else foot_mu,
                         kn_N_per_m=af.contact.kn_N_per_m * contact_scale,
                         hold_dn_Ns_per_m=af.contact.hold_dn_Ns_per_m * contact_scale,
