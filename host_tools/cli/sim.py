@@ -69,6 +69,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tie", default=d.tie,
                         help=f"the tie's root hinge: paper (Sec. IV.C's stiff k3, b3) | cable-tie (the tie's own "
                              f"bending, about 0.017 N m/rad) (default {d.tie})")
+    parser.add_argument("--body-contact", default=d.body_contact, dest="body_contact",
+                        help=f"corners (the body's corners meet the wall) | none (they pass through, as in the "
+                             f"paper's model) (default {d.body_contact})")
     parser.add_argument("--thrust-map", default=d.thrust_map, dest="thrust_map",
                         help=f"app-config | linear | foerster (default {d.thrust_map})")
     parser.add_argument("--motor-tau-up", type=float, default=d.motor_tau_up_s, dest="motor_tau_up",
@@ -131,6 +134,7 @@ def _build_configs(args: argparse.Namespace):
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_up_s=args.motor_tau if args.motor_tau is not None else args.motor_tau_up,
             motor_tau_down_s=args.motor_tau if args.motor_tau is not None else args.motor_tau_down, duration_s=args.duration,
             airframe=args.airframe, contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
+            body_contact=args.body_contact,
             thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
         )
         cfg.validate()

@@ -26,6 +26,7 @@ enum {
   FFSIM_P_ROTORX, FFSIM_P_PAPERTORQUE, FFSIM_P_LEGLENGTH, FFSIM_P_BODYDN, FFSIM_P_MAGFALLOFF, FFSIM_P_MAGPEEL,
   FFSIM_P_FOOTMU, /* held foot's Coulomb friction coefficient (INFINITY: no limit) */
   FFSIM_P_KTHIGH, FFSIM_P_BTHIGH, /* the thigh's axial spring [N/m] and damper [N s/m] */
+  FFSIM_P_BODYCONTACT, /* 1: the body's corners meet the wall; 0: they pass through (the paper's model) */
   FFSIM_NPARAMS
 };
 

@@ -16,7 +16,7 @@ static const char *const paramNames[FFSIM_NPARAMS] = {
     "k1", "k2", "k3", "k4", "b1", "b2", "b3", "b4", "r1", "r2", "r3", "r4",
     "mountX", "mountZ", "bodyL", "bodyH", "kn", "dn", "ds", "holdDn", "holdKs", "adhesion",
     "capture", "bodyMu", "lawHeld", "alphaRad", "g", "rotorX", "paperTorque", "legLength", "bodyDn", "magFalloff", "magPeel",
-    "footMu", "kThigh", "bThigh"};
+    "footMu", "kThigh", "bThigh", "bodyContact"};
 
 int ffsimParamIndex(const char *name) {
   for (int i = 0; i < FFSIM_NPARAMS; i++) {
@@ -448,13 +448,13 @@ static void forcesCh(const double *p, ffsimPlant_t *x, const ffsimInput_t *u, co
     double cx = q[0] + corners[i][0] * ch->c[0] - corners[i][1] * ch->s[0];
     double cz = q[1] + corners[i][0] * ch->s[0] + corners[i][1] * ch->c[0];
     double bh = cx * nx + cz * nz;
-    if (bh < x->bodyMinH_m) {
+    if (bh < x->bodyMinH_m && p[FFSIM_P_BODYCONTACT] > 0.5) {
       x->bodyMinH_m = bh;
       /* Its normal rate: v_CoM + omega x r, r = (cx - X, cz - Z). */
       double w = qd[2];
       x->bodyMinHd_mps = (qd[0] - w * (cz - q[1])) * nx + (qd[1] + w * (cx - q[0])) * nz;
     }
-    if (bh < 0.0) {
+    if (bh < 0.0 && p[FFSIM_P_BODYCONTACT] > 0.5) {
       segsBody(&sg, corners[i][0], corners[i][1]);
       pointKin(q, qd, ch, &sg, pos, vel, jac, ab);
       double fnc = -(kn * bh + p[FFSIM_P_BODYDN] * (vel[0] * nx + vel[1] * nz));

@@ -88,7 +88,7 @@ PARAM_NAMES: tuple[str, ...] = (
     "kn", "dn", "ds", "holdDn", "holdKs", "adhesion", "capture", "bodyMu",
     "lawHeld", "alphaRad", "g",
     "rotorX", "paperTorque", "legLength", "bodyDn", "magFalloff", "magPeel", "footMu",
-    "kThigh", "bThigh",
+    "kThigh", "bThigh", "bodyContact",
 )
 
 
@@ -107,8 +107,10 @@ class Wall:
         return np.array([math.sin(self.alpha_rad), math.cos(self.alpha_rad)])
 
 
-def pack_params(af: Airframe, alpha_rad: float, paper_torque: bool = False) -> np.ndarray:
-    """The flat float64 parameter vector that both the numpy and the C model read."""
+def pack_params(af: Airframe, alpha_rad: float, paper_torque: bool = False, body_contact: bool = True) -> np.ndarray:
+    """The flat float64 parameter vector that both the numpy and the C model read (body_contact
+    False: the body's corners pass through the wall, as in the paper's model, which has the foot's
+    contact only)."""
     af.validate()
     c = af.contact
     links = (af.body, *af.legs)
@@ -127,6 +129,7 @@ def pack_params(af: Airframe, alpha_rad: float, paper_torque: bool = False) -> n
         "legLength": af.leg_length_m, "bodyDn": c.body_dn_Ns_per_m, "magFalloff": c.magnet_falloff_m,
         "magPeel": c.magnet_thickness_m / c.magnet_radius_m, "footMu": c.foot_mu,
         "kThigh": af.thigh_k_N_per_m, "bThigh": af.thigh_b_Ns_per_m,
+        "bodyContact": 1.0 if body_contact else 0.0,
     }
     return np.array([vals[k] for k in PARAM_NAMES], dtype=np.float64)
 
@@ -329,7 +332,7 @@ def forces(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, d
     # Body corners.
     body_fn = 0.0
     upper_touch = False
-    for bx, bz in body_points(p):
+    for bx, bz in (body_points(p) if p.bodyContact > 0.5 else []):
         bpos, bvel, bJ, _ = point_kin(q, qd, [_body_seg(bx, bz)])
         bh = float(bpos @ p.n)
         if bh < 0.0:

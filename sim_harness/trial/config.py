@@ -21,6 +21,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 MODELS: tuple[str, ...] = ("multilink", "simplified")
 TIES: tuple[str, ...] = ("paper", "cable-tie")
+#: The body's contact with the wall: "corners" (the box's corners meet it, Kn, body_dn, body_mu) |
+#: "none" (they pass through: the paper's model has the foot's contact only, Sec. III.C).
+BODY_CONTACTS: tuple[str, ...] = ("corners", "none")
 
 V0_RANGE_MPS = (0.05, 10.0)
 ALPHA_RANGE_DEG = (-90.0, 90.0)
@@ -71,6 +74,9 @@ class TrialConfig:
     # own bending, airframe.CableTie); tie_stiffness_scale then scales that hinge's k and b.
     tie: str = "paper"
     tie_stiffness_scale: float = 1.0
+    # The body's contact with the wall (BODY_CONTACTS): the bottom of the swing's corner contact is
+    # the crowbar that levers the foot off (issue 21); "none" brackets it from the other side.
+    body_contact: str = "corners"
     duration_s: float = 4.0  # simulated time after the start command (settling needs ~2 s after contact)
     # sim_harness.plants.airframe.AIRFRAMES: "crazyflie42" one landing leg; "crazyflie42-four-legs" the
     # paper's four, the front pair landing; "paper" Sec. IV.C's masses (they double-count the leg)
@@ -110,6 +116,10 @@ class TrialConfig:
         if self.tie not in TIES:
             raise UsageError(f"tie must be one of {', '.join(TIES)}, got {self.tie!r}")
         _check_range("tie_stiffness_scale", self.tie_stiffness_scale, 0.01, 100.0, "")
+        if self.body_contact not in BODY_CONTACTS:
+            raise UsageError(f"body_contact must be one of {', '.join(BODY_CONTACTS)}, got {self.body_contact!r}")
+        if self.model != "multilink" and self.body_contact != "corners":
+            raise UsageError(f"body_contact: the body's wall contact belongs to the multilink chain, not to model {self.model}")
         if self.model != "multilink" and (self.tie != "paper" or self.tie_stiffness_scale != 1.0):
             raise UsageError(f"tie: the tie's hinge belongs to the multilink chain, not to model {self.model}")
         if self.thigh_k_N_per_m is not None:

@@ -140,7 +140,8 @@ def _imu_config(seed: int, bias_scale: float, noise_scale: float) -> tuple[np.ra
 def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coarse_s: float = DT_COARSE_S) -> RawRun:
     af = _cfg_airframe(cfg)
     alpha = math.radians(cfg.wall_alpha_deg)
-    p = ml.pack_params(af, alpha, paper_torque=cfg.thrust_model == "paper_torque")
+    p = ml.pack_params(af, alpha, paper_torque=cfg.thrust_model == "paper_torque",
+                       body_contact=cfg.body_contact == "corners")
     pv = ml.P(p)
     v_n = cfg.v0_mps
     q0, qd0 = ml.initial_state(pv, -math.radians(cfg.impact_pitch_deg), v_n, v_n * cfg.approach_s)
