@@ -68,7 +68,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"held | printed (default {d.contact_law})")
     parser.add_argument("--tie", default=d.tie,
                         help=f"the tie's root hinge: paper (Sec. IV.C's stiff k3, b3) | cable-tie (the tie's own "
-                             f"bending, about 0.017 N m/rad) (default {d.tie})")
+                             f"bending, flat, about 0.017 N m/rad) | cable-tie-edgewise (bent across its width) "
+                             f"(default {d.tie})")
     parser.add_argument("--body-contact", default=d.body_contact, dest="body_contact",
                         help=f"corners (the body's corners meet the wall) | none (they pass through, as in the "
                              f"paper's model) (default {d.body_contact})")

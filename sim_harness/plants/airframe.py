@@ -96,6 +96,13 @@ class Contact:
     #: of this foot exists; a compliant or off-centre glue joint would change the factor.
     magnet_radius_m: float = 2.5e-3
     magnet_thickness_m: float = 1.5e-3
+    #: The peel factor itself when given (the sensitivity table brackets it from 0, a shear carried
+    #: at the contact face without tipping, to the rigid disc's 0.6); None: thickness / radius.
+    magnet_peel: float | None = None
+
+    @property
+    def peel(self) -> float:
+        return self.magnet_thickness_m / self.magnet_radius_m if self.magnet_peel is None else self.magnet_peel
     #: Body-wall contact (the paper neglects it): the paper's Kn, this damping [N s/m] (the same
     #: critical-damping figure as hold_dn: the frame lands plastically), Coulomb friction body_mu.
     #: Neither is measured for a Crazyflie on a whiteboard; the sensitivity table scales them.
@@ -165,21 +172,32 @@ class CableTie:
     def ei_Nm2(self) -> float:
         return self.flex_modulus_Pa * self.width_m * self.thickness_m**3 / 12.0
 
-    def hinge(self, inertia_kgm2: float) -> Joint:
+    @property
+    def ei_edgewise_Nm2(self) -> float:
+        """E I of the strap bent across its width (edgewise), the stiff orientation [N m^2]."""
+        return self.flex_modulus_Pa * self.thickness_m * self.width_m**3 / 12.0
+
+    def hinge(self, inertia_kgm2: float, edgewise: bool = False) -> Joint:
         """The tie's root hinge: PRBM stiffness (the pin is put at the root, not 0.15 L from it: the
         chain's joint j3), and a damper giving the loss factor at the hinge's own frequency with
-        inertia_kgm2 (what swings about the root: the tie and the foot)."""
-        k = PRBM_GAMMA * PRBM_K_THETA * self.ei_Nm2 / self.length_m
+        inertia_kgm2 (what swings about the root: the tie and the foot). The strap bends flat (its
+        thin axis in the plane of the swing, the paper's Fig. 2b look) unless edgewise: the paper
+        does not say, so the sensitivity table brackets both."""
+        ei = self.ei_edgewise_Nm2 if edgewise else self.ei_Nm2
+        k = PRBM_GAMMA * PRBM_K_THETA * ei / self.length_m
         omega = math.sqrt(k / inertia_kgm2)
         return Joint(k, self.loss_factor * k / omega)
 
 
-def cable_tie_hinge(af: "Airframe", tie: CableTie = CableTie()) -> Joint:
-    """j3 of af as the cable tie's own bending (CableTie), for the tie and foot links af carries."""
+def cable_tie_hinge(af: "Airframe", tie: CableTie = CableTie(), edgewise: bool = False) -> Joint:
+    """j3 of af as the cable tie's own bending (CableTie), for the tie and foot links af carries
+    (times its landing_legs: the pair's ties bend side by side)."""
     tie_link, foot = af.legs[2], af.legs[3]
     l = tie_link.length_m
-    inertia = tie_link.mass_kg * l * l / 3.0 + foot.mass_kg * l * l
-    return replace(tie, length_m=l).hinge(inertia)
+    n = af.landing_legs
+    inertia = (tie_link.mass_kg * l * l / 3.0 + foot.mass_kg * l * l) / n
+    j = replace(tie, length_m=l).hinge(inertia, edgewise)
+    return Joint(n * j.k_Nm_per_rad, n * j.b_Nms_per_rad, j.rest_rad)
 
 
 #: The thigh's axial stiffness when it is rigid [N/m]: the paper's multilink chain (Sec. III.C, the

@@ -127,7 +127,7 @@ def pack_params(af: Airframe, alpha_rad: float, paper_torque: bool = False, body
         "lawHeld": 1.0 if c.law == "held" else 0.0, "alphaRad": alpha_rad, "g": G_MPS2,
         "rotorX": af.rotors.arm_m * math.cos(math.pi / 4), "paperTorque": 1.0 if paper_torque else 0.0,
         "legLength": af.leg_length_m, "bodyDn": c.body_dn_Ns_per_m, "magFalloff": c.magnet_falloff_m,
-        "magPeel": c.magnet_thickness_m / c.magnet_radius_m, "footMu": c.foot_mu,
+        "magPeel": c.peel, "footMu": c.foot_mu,
         "kThigh": af.thigh_k_N_per_m, "bThigh": af.thigh_b_Ns_per_m,
         "bodyContact": 1.0 if body_contact else 0.0,
     }

@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from sim_harness.core.binding import CoreParams
 
 MODELS: tuple[str, ...] = ("multilink", "simplified")
-TIES: tuple[str, ...] = ("paper", "cable-tie")
+TIES: tuple[str, ...] = ("paper", "cable-tie", "cable-tie-edgewise")
 #: The body's contact with the wall: "corners" (the box's corners meet it, Kn, body_dn, body_mu) |
 #: "none" (they pass through: the paper's model has the foot's contact only, Sec. III.C).
 BODY_CONTACTS: tuple[str, ...] = ("corners", "none")
@@ -77,6 +77,10 @@ class TrialConfig:
     # The body's contact with the wall (BODY_CONTACTS): the bottom of the swing's corner contact is
     # the crowbar that levers the foot off (issue 21); "none" brackets it from the other side.
     body_contact: str = "corners"
+    # The magnet's peel factor (capacity lost per newton of shear) and its gap falloff length [m];
+    # None: the airframe's (0.6 from the disc's geometry; 1.5 mm, its thickness). Unmeasured both.
+    magnet_peel: float | None = None
+    magnet_falloff_m: float | None = None
     duration_s: float = 4.0  # simulated time after the start command (settling needs ~2 s after contact)
     # sim_harness.plants.airframe.AIRFRAMES: "crazyflie42" one landing leg; "crazyflie42-four-legs" the
     # paper's four, the front pair landing; "paper" Sec. IV.C's masses (they double-count the leg)
@@ -116,6 +120,10 @@ class TrialConfig:
         if self.tie not in TIES:
             raise UsageError(f"tie must be one of {', '.join(TIES)}, got {self.tie!r}")
         _check_range("tie_stiffness_scale", self.tie_stiffness_scale, 0.01, 100.0, "")
+        if self.magnet_peel is not None:
+            _check_range("magnet_peel", self.magnet_peel, 0.0, 2.0, "")
+        if self.magnet_falloff_m is not None:
+            _check_range("magnet_falloff_m", self.magnet_falloff_m, 1e-5, 0.1, "m")
         if self.body_contact not in BODY_CONTACTS:
             raise UsageError(f"body_contact must be one of {', '.join(BODY_CONTACTS)}, got {self.body_contact!r}")
         if self.model != "multilink" and self.body_contact != "corners":

@@ -1,5 +1,5 @@
-"""The study's four limits by bisection, and how each moves when an uncertain constant is halved
-and doubled (the README's sensitivity table).
+"""The study's four limits by bisection, and how each moves across the bracket of every quantity
+nobody measured (the sensitivity table of docs/model.md).
 
 Without scatter a trial at a given speed is deterministic (its IMU noise is seeded), so a limit is
 found by bisection, not by sweeping many trials: scan the speeds on a coarse ladder, take the
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,7 +28,6 @@ from sim_harness.sensors.motors import resolve_thrust_map
 from sim_harness.trial.config import TABLE_IV_THIGHS
 from sim_harness.trial.run import TrialConfig, run_trial
 
-FRICTION_MUS: tuple[float, ...] = (0.25, 0.5, 1.0)
 CONTACT_SHIFTS_S: tuple[float, ...] = (0.0025, 0.005, 0.0075)
 CASES: tuple[tuple[float, str], ...] = ((0.0, "flip"), (0.0, "flip-and-flap"), (-30.0, "flip"), (-30.0, "flip-and-flap"))
 LADDER_MPS = tuple(0.25 * k for k in range(1, 19))  # 0.25 .. 4.5 m/s
@@ -82,28 +82,48 @@ def four_limits(base: TrialConfig) -> dict[str, Limit]:
             for wall, strategy in CASES}
 
 
-#: The uncertain constants of the sensitivity table: name -> (TrialConfig field, how to halve/double).
-SENSITIVITY: dict[str, str] = {
-    "magnet adhesion": "adhesion_N",
-    "leg joint impedance (k and b of every joint)": "leg_stiffness_scale",
-    "tie root hinge j3 (k and b)": "tie_stiffness_scale",
-    "rotor spin-down time constant": "motor_tau_down_s",
-    "wall contact stiffness and damping": "contact_scale",
-    "impact pitch": "impact_pitch_deg",
+#: Every quantity without a measurement, bracketed from its sources: label -> (the two ends, each a
+#: setting label and the TrialConfig fields it changes). The nominal row is the default trial.
+BRACKETS: dict[str, tuple[tuple[str, dict], ...]] = {
+    # Paper Sec. V: "about 1 N" per magnet, one significant figure.
+    "magnet capacity per magnet (about 1 N)": (("0.95 N", {"adhesion_N": 0.95}), ("1.05 N", {"adhesion_N": 1.05})),
+    # Derived (airframe.Contact): a rigid disc tipping about its edge, thickness / radius = 0.6; a
+    # shear carried at the contact face without tipping is 0.
+    "magnet peel per newton of shear (0.6)": (("0", {"magnet_peel": 0.0}), ("0.6", {"magnet_peel": 0.6})),
+    # A disc magnet's pull decays over a length of the order of its 1.5 mm thickness: half to twice.
+    "magnet gap falloff length (1.5 mm)": (("0.75 mm", {"magnet_falloff_m": 0.75e-3}),
+                                           ("3 mm", {"magnet_falloff_m": 3.0e-3})),
+    # CrazyS's 25 ms (airframe.Rotors) to the largest published Crazyflie figure, 180 ms.
+    "rotor spin-down time constant (25 ms)": (("25 ms", {"motor_tau_down_s": 0.025}),
+                                              ("180 ms", {"motor_tau_down_s": 0.18})),
+    # A magnet vendor's shear hold, 15 % of the pull, to the paper's hypothesis d (no limit).
+    "foot friction mu (no limit)": (("0.15", {"foot_mu": 0.15}), ("no limit", {"foot_mu": math.inf})),
+    # The paper's locked hinge (nominal) against the strap's own bending, flat and edgewise
+    # (airframe.CableTie: 0.017 and 0.10 N m/rad): the orientation is not in the paper.
+    "tie (Sec. IV.C's locked hinge)": (("cable tie, flat", {"tie": "cable-tie"}),
+                                       ("cable tie, edgewise", {"tie": "cable-tie-edgewise"})),
+    # The paper's Kn is a numerical stiffness: half and twice (with its dampers).
+    "wall contact stiffness Kn (2e4 N/m)": (("x0.5", {"contact_scale": 0.5}), ("x2", {"contact_scale": 2.0})),
+    # The bottom of the swing: the corners meet the wall (nominal) or not at all (the paper's model).
+    "body's wall contact (corners)": (("none", {"body_contact": "none"}),),
+    # One landing leg (nominal) or the paper's four, the front pair landing (airframe.py).
+    "landing legs (one)": (("four, front pair", {"airframe": "crazyflie42-four-legs"}),),
 }
 
 
 def sensitivity(base: TrialConfig, factors: tuple[float, ...] = (0.5, 2.0)) -> dict[str, dict[str, dict[str, Limit]]]:
-    """{constant: {"x0.5": limits, "x2": limits}}, the cable tie's own bending (and it halved and
-    doubled), the thigh as Table IV's leg springs, the flap's PD full scale, where contact falls in
-    the tick, the foot's friction, and the other thrust map at the same command."""
+    """{quantity: {setting: limits}}: every bracket of BRACKETS at its ends, the cable tie halved and
+    doubled, the leg joints halved and doubled, the thigh as Table IV's leg springs, the flap's PD
+    full scale, where contact falls in the tick, and the other thrust map at the same command."""
     out: dict[str, dict[str, dict[str, Limit]]] = {}
-    for label, field in SENSITIVITY.items():
-        out[label] = {f"x{f:g}": four_limits(replace(base, **{field: getattr(base, field) * f})) for f in factors}
-    # The tie's own bending instead of the paper's locked hinge, and that halved and doubled (its
-    # E I is uncertain by about that: PA66's modulus is 2.3x higher dry than conditioned).
+    for label, ends in BRACKETS.items():
+        out[label] = {setting: four_limits(replace(base, **changes)) for setting, changes in ends}
+    # The tie's own bending, halved and doubled (its E I is uncertain by about that: PA66's modulus
+    # is 2.3x higher dry than conditioned).
     out["tie bending"] = {f"cable tie{'' if f == 1 else f' x{f:g}'}": four_limits(replace(base, tie="cable-tie", tie_stiffness_scale=f))
                           for f in (1.0, *factors)}
+    out["leg joint impedance (k and b of every joint)"] = {
+        f"x{f:g}": four_limits(replace(base, leg_stiffness_scale=f)) for f in factors}
     # The thigh as the simplified model's leg spring instead of rigid: Table IV's three groups.
     out["thigh axial spring (k_k, b_k)"] = {f"Table IV ({k:g} N/m, {b:g} N s/m)": four_limits(
         replace(base, thigh_k_N_per_m=k, thigh_b_Ns_per_m=b)) for k, b in TABLE_IV_THIGHS}
@@ -114,10 +134,6 @@ def sensitivity(base: TrialConfig, factors: tuple[float, ...] = (0.5, 2.0)) -> d
     # seen 10.6 ms later); a later contact is seen sooner.
     out["contact time within the tick"] = {f"+{1e3 * d:g} ms": four_limits(replace(base, approach_s=base.approach_s + d))
                                            for d in CONTACT_SHIFTS_S}
-    # The foot's friction, unlimited by default (the paper's hypothesis d): a magnet vendor's shear
-    # hold (15-25 % of the pull), and above the 0.42-0.46 the hang itself needs.
-    out["foot friction mu (default no limit)"] = {f"mu {mu:g}": four_limits(replace(base, foot_mu=mu))
-                                                   for mu in FRICTION_MUS}
     other = "linear" if resolve_thrust_map(base.thrust_map) == "foerster" else "foerster"
     out["thrust map"] = {other: four_limits(replace(base, thrust_map=other))}
     return out

@@ -121,10 +121,13 @@ def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
                         (cfg.motor_tau_up_s, cfg.motor_tau_down_s),
                         cfg.thrust_map, cfg.contact_scale, cfg.foot_mu, cfg.thigh_k_N_per_m,
                         cfg.thigh_b_Ns_per_m)
-    j3 = cable_tie_hinge(af) if cfg.tie == "cable-tie" else af.joints[2]
+    j3 = cable_tie_hinge(af, edgewise=cfg.tie == "cable-tie-edgewise") if cfg.tie != "paper" else af.joints[2]
     s = cfg.tie_stiffness_scale
     j3 = replace(j3, k_Nm_per_rad=j3.k_Nm_per_rad * s, b_Nms_per_rad=j3.b_Nms_per_rad * s)
-    return replace(af, joints=(*af.joints[:2], j3, af.joints[3]))
+    c = af.contact
+    contact = replace(c, magnet_peel=c.magnet_peel if cfg.magnet_peel is None else cfg.magnet_peel,
+                      magnet_falloff_m=c.magnet_falloff_m if cfg.magnet_falloff_m is None else cfg.magnet_falloff_m)
+    return replace(af, joints=(*af.joints[:2], j3, af.joints[3]), contact=contact)
 
 
 def _imu_config(seed: int, bias_scale: float, noise_scale: float) -> tuple[np.random.Generator, object]:

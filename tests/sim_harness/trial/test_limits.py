@@ -32,7 +32,7 @@ def test_that_the_thrust_map_row_flies_the_map_the_app_does_not(monkeypatch):
 
     seen = []
     monkeypatch.setattr(limits, "four_limits", lambda cfg: seen.append(cfg.thrust_map) or {})
-    monkeypatch.setattr(limits, "SENSITIVITY", {})
+    monkeypatch.setattr(limits, "BRACKETS", {})
     limits.sensitivity(TrialConfig(thrust_map="app-config"))
     assert seen and seen[-1] != resolve_thrust_map("app-config")
 
@@ -40,10 +40,25 @@ def test_that_the_thrust_map_row_flies_the_map_the_app_does_not(monkeypatch):
 def test_that_the_tie_rows_fly_the_cable_tie_halved_and_doubled(monkeypatch):
     seen = []
     monkeypatch.setattr(limits, "four_limits", lambda cfg: seen.append((cfg.tie, cfg.tie_stiffness_scale)) or {})
-    monkeypatch.setattr(limits, "SENSITIVITY", {})
+    monkeypatch.setattr(limits, "BRACKETS", {})
     out = limits.sensitivity(TrialConfig())
     assert seen[:3] == [("cable-tie", 1.0), ("cable-tie", 0.5), ("cable-tie", 2.0)]
     assert list(out["tie bending"]) == ["cable tie", "cable tie x0.5", "cable tie x2"]
+
+
+def test_that_every_bracket_flies_its_ends_on_the_default_trial(monkeypatch):
+    seen = []
+    monkeypatch.setattr(limits, "four_limits", lambda cfg: seen.append(cfg) or {})
+    out = limits.sensitivity(TrialConfig())
+    spin = out["rotor spin-down time constant (25 ms)"]
+    assert list(spin) == ["25 ms", "180 ms"]
+    downs = [c.motor_tau_down_s for c in seen[:len(seen)]]
+    assert 0.18 in downs and 0.025 in downs
+    assert {c.tie for c in seen} >= {"paper", "cable-tie", "cable-tie-edgewise"}
+    assert {c.body_contact for c in seen} == {"corners", "none"}
+    assert "crazyflie42-four-legs" in {c.airframe for c in seen}
+    for c in seen:
+        c.validate()  # every end is a trial the model accepts
 
 
 @pytest.mark.parametrize("argv", [["--thrust", "-1"], ["--thrust-map", "bogus"]])
