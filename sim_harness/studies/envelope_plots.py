@@ -20,6 +20,13 @@ PAPER_MAX_SPEED_MPS: Mapping[tuple[str, float], float] = {
     ("flip", 0.0): 1.6, ("flip-and-flap", 0.0): 3.4,
     ("flip", -30.0): 1.4, ("flip-and-flap", -30.0): 2.8,
 }
+#: Issue 21's target bands for the model's maximum perch speed [m/s]: the experiments' limits with
+#: their spread (Sec. V's "approximately", 12-15 of 20 trials). Drawn beside each case; never a
+#: constant's target (docs/model.md, "Against the experiments").
+TARGET_BAND_MPS: Mapping[tuple[str, float], tuple[float, float]] = {
+    ("flip", 0.0): (1.2, 2.0), ("flip-and-flap", 0.0): (2.9, 3.9),
+    ("flip", -30.0): (1.0, 1.8), ("flip-and-flap", -30.0): (2.3, 3.3),
+}
 _COLOR_OF: Mapping[str, str] = {
     "perched": "tab:green", "detached": "tab:orange", "over_rotated": "tab:red", "bounced": "tab:purple",
     "diverged": "tab:gray", "timed_out": "tab:brown", "not_triggered": "tab:olive", "slid": "tab:pink",
@@ -120,6 +127,10 @@ def plot_max_speed(ax: Any, envelopes: Sequence[CaseEnvelope], target: float = 0
             ax.plot([xi], [PAPER_MAX_SPEED_MPS[key]], "*", color="tab:red", markersize=12,
                     label=None if shown_paper else "paper, experiments (Sec. V)")
             shown_paper = True
+        if key in TARGET_BAND_MPS:
+            lo, hi = TARGET_BAND_MPS[key]
+            ax.plot([xi + 0.22, xi + 0.22], [lo, hi], "-", color="tab:red", alpha=0.35, linewidth=6,
+                    solid_capstyle="butt", label="target band (issue 21)" if xi == x[0] else None)
     ax.set_xticks(x)
     ax.set_xticklabels([case_label(cases[i], varying) for i in order], rotation=20, ha="right", fontsize="small")
     ax.set_ylabel("maximum perch speed [m/s]")

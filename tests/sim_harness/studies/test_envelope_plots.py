@@ -48,6 +48,14 @@ def test_that_the_max_speed_plot_shows_the_paper_beside_each_case(rows: list[dic
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "paper, experiments (Sec. V)" in labels and "[m/s]" in ax.get_ylabel()
     assert len(ax.get_xticklabels()) == 4
+    # Each case's target band is drawn as its span, containing the paper's limit.
+    from sim_harness.studies.envelope_plots import PAPER_MAX_SPEED_MPS, TARGET_BAND_MPS
+
+    assert "target band (issue 21)" in labels
+    spans = sorted(tuple(sorted(line.get_ydata())) for line in ax.get_lines() if line.get_linewidth() == 6)
+    assert spans == sorted(TARGET_BAND_MPS.values())
+    for key, (lo, hi) in TARGET_BAND_MPS.items():
+        assert lo < PAPER_MAX_SPEED_MPS[key] < hi
     plt.close(fig)
 
 
