@@ -19,7 +19,8 @@ SIM_FLAGS: dict[str, str] = {
     "pdFullScale_N": "--pd-full-scale", "adhesion_N": "--adhesion", "foot_mu": "--foot-mu", "airframe": "--airframe",
     "contact_law": "--contact-law", "thrust_map": "--thrust-map", "motor_tau_up_s": "--motor-tau-up",
     "motor_tau_down_s": "--motor-tau-down",
-    "duration_s": "--duration", "seed": "--seed", "tie": "--tie", "body_contact": "--body-contact", "thigh_k_N_per_m": "--thigh-k", "thigh_b_Ns_per_m": "--thigh-b",
+    "duration_s": "--duration", "seed": "--seed", "tie": "--tie", "body_contact": "--body-contact",
+    "magnet_peel": "--magnet-peel", "magnet_falloff_m": "--magnet-falloff", "thigh_k_N_per_m": "--thigh-k", "thigh_b_Ns_per_m": "--thigh-b",
 }
 
 #: Fields and message labels of the studies (grid, plan, runner, tune) shared by `sweep` and `tune`.

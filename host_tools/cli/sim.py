@@ -73,6 +73,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--body-contact", default=d.body_contact, dest="body_contact",
                         help=f"corners (the body's corners meet the wall) | none (they pass through, as in the "
                              f"paper's model) (default {d.body_contact})")
+    parser.add_argument("--magnet-peel", type=float, default=None, dest="magnet_peel",
+                        help="capacity lost per newton of shear on the foot (default: the disc's 0.6, derived)")
+    parser.add_argument("--magnet-falloff", type=float, default=None, dest="magnet_falloff",
+                        help="the magnet's gap falloff length [m] (default 1.5e-3, its thickness)")
     parser.add_argument("--thrust-map", default=d.thrust_map, dest="thrust_map",
                         help=f"app-config | linear | foerster (default {d.thrust_map})")
     parser.add_argument("--motor-tau-up", type=float, default=d.motor_tau_up_s, dest="motor_tau_up",
@@ -135,7 +139,7 @@ def _build_configs(args: argparse.Namespace):
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_up_s=args.motor_tau if args.motor_tau is not None else args.motor_tau_up,
             motor_tau_down_s=args.motor_tau if args.motor_tau is not None else args.motor_tau_down, duration_s=args.duration,
             airframe=args.airframe, contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
-            body_contact=args.body_contact,
+            body_contact=args.body_contact, magnet_peel=args.magnet_peel, magnet_falloff_m=args.magnet_falloff,
             thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
         )
         cfg.validate()

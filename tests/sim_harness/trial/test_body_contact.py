@@ -24,3 +24,19 @@ def test_that_the_body_contact_is_checked_naming_the_field():
         run_trial(TrialConfig(body_contact="edges"), record=False)
     with pytest.raises(UsageError, match="body_contact"):
         run_trial(TrialConfig(model="simplified", body_contact="none"), record=False)
+
+
+@pytest.mark.parametrize("kw,field", [(dict(magnet_peel=-0.1), "magnet_peel"), (dict(magnet_falloff_m=0.0), "magnet_falloff_m")])
+def test_that_a_bad_magnet_bracket_is_refused_naming_the_field(kw, field):
+    with pytest.raises(UsageError, match=f"^{field} must be in"):
+        run_trial(TrialConfig(**kw), record=False)
+
+
+def test_that_without_peel_the_flip_only_swing_reaches_the_bottom_and_the_corners_lever_the_foot_off():
+    # The swing's shear no longer peels the magnet mid-swing: the foot holds to theta ~177 deg, where
+    # the body's front-bottom corner meets the wall inside the chain's centre of percussion; without
+    # the body's contact the same swing passes the bottom held.
+    crowbar = run_trial(TrialConfig(strategy="flip", v0_mps=1.0, magnet_peel=0.0), record=False)
+    through = run_trial(TrialConfig(strategy="flip", v0_mps=1.0, magnet_peel=0.0, body_contact="none"), record=False)
+    assert crowbar.outcome == "detached" and "theta = 177 deg" in crowbar.reason
+    assert through.metrics["releases"] == 0
