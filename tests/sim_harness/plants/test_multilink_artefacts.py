@@ -93,8 +93,8 @@ def test_that_the_held_normal_potential_is_the_spring_then_the_magnets_attractio
     np.testing.assert_allclose(force[1:-1], law[1:-1], atol=5e-3)
 
 
-def _catch(mu: float, alpha_deg: float = -30.0, v_mps: float = 1.0):
-    af = paper_airframe()
+def _catch(mu: float, alpha_deg: float = -30.0, v_mps: float = 1.0, af=None):
+    af = paper_airframe() if af is None else af
     p = ml.pack_params(replace(af, contact=replace(af.contact, foot_mu=mu)), math.radians(alpha_deg))
     pv = ml.P(p)
     q, qd = ml.initial_state(pv, math.radians(-30.0), v_mps, 0.0)
@@ -116,6 +116,16 @@ def test_that_the_catch_is_limited_by_coulomb_friction_and_the_foot_skids():
     _, vn, vt, pn, pt = _catch(0.5)
     assert abs(vn) < 1e-9 and abs(vt) > 0.05
     assert pn > 0.0 and abs(pt) == pytest.approx(0.5 * pn, rel=1e-9)
+
+
+def test_that_the_42_gram_vehicles_catch_needs_the_friction_issue_21_names():
+    # Stopping the foot along the wall at the 30 deg approach needs |P_t| / P_n of 0.556 on the
+    # vertical wall and 1.669 on the -30 deg one (docs/model.md, "Friction").
+    from sim_harness.plants.airframe import crazyflie42_airframe
+
+    for alpha, need in ((0.0, 0.556), (-30.0, 1.669)):
+        _, _, _, pn, pt = _catch(math.inf, alpha, af=crazyflie42_airframe())
+        assert abs(pt) / pn == pytest.approx(need, abs=2e-3)
 
 
 def test_that_the_c_catch_skids_as_the_numpy_catch_does():
