@@ -50,6 +50,7 @@ typedef struct {
   double dragC_kgpm;            /* approach air drag along the flight: F = -c (v.d)|v.d| [kg/m] */
   double flightDir[2];          /* unit flight direction d, world X/Z */
   double energyTol_J;           /* energy less input work above its lowest so far by this -> diverged [J] */
+  double energyTolRel;          /* ... plus this fraction of the CoM's kinetic energy (a long fall's scale) */
 } ffsimLoopConfig_t;
 
 typedef struct {

@@ -325,7 +325,13 @@ int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg
       /* The plant only dissipates: energy less input work may never rise above its lowest so
        * far (a rise after the catch's loss would hide under a guard against the start energy). */
       double balance = row[FFSIM_R_ENERGY] - sim->extWork_J;
-      if (!bad && balance > sim->energyLow_J + cfg->energyTol_J) {
+      double mass = 0.0;
+      for (int j = 0; j < 5; j++) {
+        mass += p[FFSIM_P_M0 + j];
+      }
+      const double *v = sim->plant.qd;
+      double ke = 0.5 * mass * (v[0] * v[0] + v[1] * v[1]);
+      if (!bad && balance > sim->energyLow_J + cfg->energyTol_J + cfg->energyTolRel * ke) {
         bad = 3;
         sim->diverged = 3;
         sim->divergeT_s = sim->t_s;

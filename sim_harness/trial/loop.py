@@ -67,6 +67,11 @@ ATT_DT_S = 1.0 / 500.0
 #: ~20 mJ the flip needs at 1 m/s (issue 21), and five times the largest numerical rise seen in
 #: the default trials (1.1 mJ, flip-only at 0.5 m/s; tests/sim_harness/trial/test_trial.py).
 ENERGY_TOL_J = 5e-3
+#: ... plus this fraction of the CoM's kinetic energy: after a pull-off the vehicle can fall for
+#: seconds, tumbling, and the step's relative error (about 1e-4 of the energy) then grows past any
+#: fixed figure (Kn x2 at 0.25 m/s: 5 mJ at 3.2 s, 2 m below the foot, ~6 J of kinetic energy).
+#: At the maneuver's 0.1 J it adds 0.1 mJ.
+ENERGY_TOL_REL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -176,6 +181,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         drag_N = max(0.0, push)
     loop_cfg.dragC_kgpm = drag_N / speed**2
     loop_cfg.energyTol_J = ENERGY_TOL_J
+    loop_cfg.energyTolRel = ENERGY_TOL_REL
 
     p_c = ffi.new("double[]", p.tolist())
     sim = ffi.new("ffsimLoop_t *")
