@@ -128,24 +128,6 @@ def test_that_the_42_gram_vehicles_catch_needs_the_friction_issue_21_names():
         assert abs(pt) / pn == pytest.approx(need, abs=2e-3)
 
 
-def test_that_the_c_catch_skids_as_the_numpy_catch_does():
-    af = paper_airframe()
-    p = ml.pack_params(replace(af, contact=replace(af.contact, foot_mu=0.5)), math.radians(-30.0))
-    pv = ml.P(p)
-    q, qd = ml.initial_state(pv, math.radians(-30), 1.0, 1e-6)
-    plant = CPlant(p, q, qd)
-    cs = ml.ContactState()
-    u = ml.ExtInput(np.zeros(4), np.zeros(2))
-    for _ in range(20):
-        ev_c = plant.step(1e-6)
-        q, qd, _, ev = ml.step(pv, q, qd, u, cs, 1e-6)
-        assert ev_c == {"": 0, "caught": 1, "released": 2}[ev]
-    assert cs.held
-    np.testing.assert_allclose(plant.qd, qd, rtol=1e-7, atol=1e-9)
-    _, vel, _, _ = ml.point_kin(q, qd, ml.point_segments(pv, "foot"))
-    assert abs(float(vel @ pv.t)) > 0.05  # still skidding 20 us after the catch
-
-
 @pytest.mark.parametrize("held", [False, True])
 def test_that_the_twins_agree_on_every_flag_of_a_step(held):
     # Random states, some with a body corner in the wall on the flipped-up side: the over-rotation

@@ -205,6 +205,7 @@ def test_that_the_c_step_matches_the_numpy_step_through_a_catch_that_slides():
         assert plant.x.footSlip == int(info.get("slipping", False))
         slips += plant.x.footSlip
     assert slips > 0 and cs.held
+    assert cs.slide_m > 0.0  # the catch itself skids at mu 0.1 (multilink.catch_impulse), in both twins
     np.testing.assert_allclose(plant.q, q, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(plant.qd, qd, rtol=1e-7, atol=1e-9)
     assert plant.x.slide_m == pytest.approx(cs.slide_m, rel=1e-6, abs=1e-12)
