@@ -403,7 +403,9 @@ static void forcesCh(const double *p, ffsimPlant_t *x, const ffsimInput_t *u, co
         dsImp = p[FFSIM_P_DS] + dt * p[FFSIM_P_HOLDKS];
       }
       double cap = magnetCap(p, h, ft);
-      if (fn < -cap || x->footSat) {
+      /* Saturated from the start when the spring's stretch alone asks more than the capacity; the
+       * damper's share is left to the implicit step (multilink.py forces). */
+      if (kn * h > cap || x->footSat) {
         fn = -cap;
       } else {
         dnImp = p[FFSIM_P_HOLDDN] + dt * kn;

@@ -311,7 +311,11 @@ def forces(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, d
                 ft = -(p.holdKs * (s - cs.anchor_s_m) + p.ds * sd)
                 ds_imp = p.ds + dt * p.holdKs
             cap = magnet_capacity_N(p, h, ft)
-            if fn < -cap or cs.saturated:
+            # Saturated from the start when the spring's stretch alone asks more than the capacity;
+            # the damper's share at the step's start is left to the implicit step (the test on the
+            # whole start force saturated steps the implicit pull kept below the capacity, and the
+            # recorded demand alternated 0.60 <-> 0.88 N at 1 kHz near saturation, issue 21).
+            if p.kn * h > cap or cs.saturated:
                 fn = -cap  # the magnet's pull at this gap is all it can give
             else:
                 dn_imp = p.holdDn + dt * p.kn

@@ -64,8 +64,8 @@ ATT_RATE_PID = (250.0, 500.0, 2.5, 33.3)
 ATT_DT_S = 1.0 / 500.0
 #: The energy guard [J]: mechanical energy less the input work may rise by at most this above its
 #: lowest value so far (csrc/loop.c). A quarter of the smallest energy that decides an outcome, the
-#: ~20 mJ the flip needs at 1 m/s (issue 21), and five times the largest numerical rise seen in
-#: the default trials (1.1 mJ, flip-only at 0.5 m/s; tests/sim_harness/trial/test_trial.py).
+#: ~20 mJ the flip needs at 1 m/s (issue 21), and over twice the largest numerical rise seen in
+#: the default trials (2.1 mJ, flip-only at 0.5 m/s; tests/sim_harness/trial/test_energy_guard.py).
 ENERGY_TOL_J = 5e-3
 #: ... plus this fraction of the CoM's kinetic energy: after a pull-off the vehicle can fall for
 #: seconds, tumbling, and the step's relative error (about 1e-4 of the energy) then grows past any
