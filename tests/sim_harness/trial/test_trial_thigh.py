@@ -52,7 +52,7 @@ def test_that_a_slow_flip_on_the_papers_leg_spring_swings_without_gaining_energy
     # once kept the last step's saturation and drove the foot through the wall (energy gain).
     # Two seconds: past the magnet's pull-off (1.3 s at 0.5 m/s) the free fall on Table IV's
     # undamped spring rings by +-15 cm and the coarse step gains energy (the tight guard of
-    # trial/loop.py ENERGY_TOL_J reports it; left open, docs/model.md "Energy").
+    # trial/loop.py ENERGY_TOL_J reports it; left open, docs/model.md "Outcomes").
     k, b = TABLE_IV_THIGHS[0]
     res = run_trial(TrialConfig(v0_mps=v0_mps, strategy="flip", thrust_map="foerster", thigh_k_N_per_m=k,
                                 thigh_b_Ns_per_m=b, duration_s=2.0), record=False)
