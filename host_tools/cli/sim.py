@@ -73,16 +73,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Coulomb friction coefficient of the magnet foot on the wall (dimensionless, 0-10, "
                              "or inf: no limit, the paper's hypothesis; default: the airframe's, inf)")
     parser.add_argument("--airframe", default=None,
-                        help=f"parameter set: paper | crazyflie42 (default: the vehicle's, {d.airframe} for cf20)")
+                        help=f"parameter set: crazyflie42 (one landing leg) | crazyflie42-four-legs (the paper's four, "
+                             f"the front pair landing) | paper (default: the vehicle's, {d.airframe} for cf20)")
     parser.add_argument("--contact-law", default=d.contact_law, dest="contact_law",
                         help=f"held | printed (default {d.contact_law})")
     parser.add_argument("--tie", default=d.tie,
                         help=f"the tie's root hinge: paper (Sec. IV.C's stiff k3, b3) | cable-tie (the tie's own "
-                             f"bending, about 0.017 N m/rad) (default {d.tie})")
+                             f"bending, flat, about 0.017 N m/rad) | cable-tie-edgewise (bent across its width) "
+                             f"(default {d.tie})")
+    parser.add_argument("--body-contact", default=d.body_contact, dest="body_contact",
+                        help=f"corners (the body's corners meet the wall) | none (they pass through, as in the "
+                             f"paper's model) (default {d.body_contact})")
+    parser.add_argument("--magnet-peel", type=float, default=None, dest="magnet_peel",
+                        help="capacity lost per newton of shear on the foot (default: the disc's 0.6, derived)")
+    parser.add_argument("--magnet-falloff", type=float, default=None, dest="magnet_falloff",
+                        help="the magnet's gap falloff length [m] (default 1.5e-3, its thickness)")
     parser.add_argument("--thrust-map", default=d.thrust_map, dest="thrust_map",
                         help=f"app-config | linear | foerster (default {d.thrust_map})")
+    parser.add_argument("--motor-tau-up", type=float, default=None, dest="motor_tau_up",
+                        help=f"motor lag while a rotor's thrust rises [s] (default: the vehicle's, "
+                             f"{d.motor_tau_up_s:g} for cf20)")
+    parser.add_argument("--motor-tau-down", type=float, default=None, dest="motor_tau_down",
+                        help=f"motor lag while it falls, the spin-down after the cut [s] (default: the vehicle's, "
+                             f"{d.motor_tau_down_s:g} for cf20)")
     parser.add_argument("--motor-tau", type=float, default=None, dest="motor_tau",
-                        help=f"motor lag [s] (default: the vehicle's, {d.motor_tau_s:g} for cf20)")
+                        help="one motor lag for both directions [s] (the old single time constant; overrides "
+                             "--motor-tau-up and --motor-tau-down)")
     add_vehicle_argument(parser)
     parser.add_argument("--thigh-k", type=float, default=None, dest="thigh_k",
                         help="the thigh's axial spring [N/m] (default: rigid, as the paper's multilink chain; "
@@ -144,9 +160,9 @@ def _build_configs(args: argparse.Namespace):
             seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, duration_s=args.duration,
             contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
+            body_contact=args.body_contact, magnet_peel=args.magnet_peel, magnet_falloff_m=args.magnet_falloff,
             thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
-            **{**vehicle, **({"airframe": args.airframe} if args.airframe is not None else {}),
-               **({"motor_tau_s": args.motor_tau} if args.motor_tau is not None else {})},
+            **{**vehicle, **_explicit(args)},
         )
         cfg.validate()
         configs.append(cfg)
@@ -173,6 +189,21 @@ def paper_approach_settings(args: argparse.Namespace) -> SimpleNamespace:
     if not args.json:
         print(f"approach (paper, Fig. 8): pitch {s.pitch_deg:g} deg, thrust {s.thrust_cmd:.0f}, distance "
               f"{s.distance_m:g} m -> v0 {pr.normal_speed_mps:.2f} m/s at contact (flipflap plan, rotor drag)", flush=True)
+    return out
+
+
+def _explicit(args: argparse.Namespace) -> dict:
+    """The TrialConfig fields a flag sets over the vehicle's: --airframe, --motor-tau-up/-down,
+    and --motor-tau for both directions."""
+    out: dict = {}
+    if args.airframe is not None:
+        out["airframe"] = args.airframe
+    up = args.motor_tau if args.motor_tau is not None else args.motor_tau_up
+    down = args.motor_tau if args.motor_tau is not None else args.motor_tau_down
+    if up is not None:
+        out["motor_tau_up_s"] = up
+    if down is not None:
+        out["motor_tau_down_s"] = down
     return out
 
 

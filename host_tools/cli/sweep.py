@@ -9,6 +9,7 @@ finished trials; a larger --trials adds trials to every point.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os

@@ -24,6 +24,11 @@ double ffsimMotorThrust(const ffsimLoopConfig_t *cfg, double ratio) {
   return cfg->thrustScale * ratio * cfg->thrustMax_N;
 }
 
+double ffsimMotorLag(double f_N, double target_N, double kUp, double kDown) {
+  /* Spin-up and spin-down have their own time constants (a brushed motor is driven up, coasts down). */
+  return f_N + (target_N > f_N ? kUp : kDown) * (target_N - f_N);
+}
+
 double ffsimMotorPower(const ffsimLoopConfig_t *cfg, double thrust_N) {
   if (!(thrust_N > 0.0)) {
     return 0.0;
@@ -47,7 +52,7 @@ void ffsimLoopInit(ffsimLoop_t *sim, const double *p, const double q[FFSIM_NQ], 
   sim->divergeT_s = -1.0;
   sim->tCaught_s = -1.0;
   ffsimImuInit(&sim->imu, imuCfg, seed, q[2]);
-  sim->energy0_J = ffsimEnergy(p, &sim->plant);
+  sim->energyLow_J = ffsimEnergy(p, &sim->plant);
 }
 
 static int stateBad(const ffsimPlant_t *x) {
@@ -131,12 +136,12 @@ static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopCo
     }
     if (dt != sim->motorDt) {
       sim->motorDt = dt;
-      sim->motorK = 1.0 - exp(-dt / cfg->motorTau_s);
+      sim->motorKUp = 1.0 - exp(-dt / cfg->motorTauUp_s);
+      sim->motorKDown = 1.0 - exp(-dt / cfg->motorTauDown_s);
     }
-    double kMotor = sim->motorK;
     ffsimInput_t u;
     for (int i = 0; i < 4; i++) {
-      sim->motorF_N[i] += kMotor * (target[i] - sim->motorF_N[i]);
+      sim->motorF_N[i] = ffsimMotorLag(sim->motorF_N[i], target[i], sim->motorKUp, sim->motorKDown);
       u.thrust_N[i] = sim->motorF_N[i];
     }
     /* Air drag along the flight until the foot first touches (the impact stops the flight). */
@@ -180,6 +185,10 @@ static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopCo
       }
     }
     sim->extWork_J += x->extPower_W * dt;
+    if (sim->firstCatch_s >= 0.0) {
+      /* From the first catch on the drag is off: the input work is the rotors' alone. */
+      sim->rotorWorkAfterContact_J += x->extPower_W * dt;
+    }
     int bad = stateBad(x);
     if (bad) {
       sim->diverged = bad;
@@ -313,10 +322,22 @@ int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg
       int bad = plantMillisecond(sim, p, cfg, imuCfg);
       double *row = rec + ((size_t)k * 10 + (size_t)ms) * FFSIM_R_COUNT;
       recordMs(sim, p, row);
-      if (!bad && row[FFSIM_R_ENERGY] - sim->extWork_J > sim->energy0_J + cfg->energyTol_J) {
+      /* The plant only dissipates: energy less input work may never rise above its lowest so
+       * far (a rise after the catch's loss would hide under a guard against the start energy). */
+      double balance = row[FFSIM_R_ENERGY] - sim->extWork_J;
+      double mass = 0.0;
+      for (int j = 0; j < 5; j++) {
+        mass += p[FFSIM_P_M0 + j];
+      }
+      const double *v = sim->plant.qd;
+      double ke = 0.5 * mass * (v[0] * v[0] + v[1] * v[1]);
+      if (!bad && balance > sim->energyLow_J + cfg->energyTol_J + cfg->energyTolRel * ke) {
         bad = 3;
         sim->diverged = 3;
         sim->divergeT_s = sim->t_s;
+      }
+      if (balance < sim->energyLow_J) {
+        sim->energyLow_J = balance;
       }
       if (bad) {
         for (int r = ms + 1; r < 10; r++) {

@@ -96,6 +96,13 @@ class Contact:
     #: of this foot exists; a compliant or off-centre glue joint would change the factor.
     magnet_radius_m: float = 2.5e-3
     magnet_thickness_m: float = 1.5e-3
+    #: The peel factor itself when given (the sensitivity table brackets it from 0, a shear carried
+    #: at the contact face without tipping, to the rigid disc's 0.6); None: thickness / radius.
+    magnet_peel: float | None = None
+
+    @property
+    def peel(self) -> float:
+        return self.magnet_thickness_m / self.magnet_radius_m if self.magnet_peel is None else self.magnet_peel
     #: Body-wall contact (the paper neglects it): the paper's Kn, this damping [N s/m] (the same
     #: critical-damping figure as hold_dn: the frame lands plastically), Coulomb friction body_mu.
     #: Neither is measured for a Crazyflie on a whiteboard; the sensitivity table scales them.
@@ -115,12 +122,15 @@ class Rotors:
     thrust_max_N: float = 0.12  # per motor, firmware THRUST_MAX (battery compensation on)
     #: Commands below this ratio give 0 PWM under battery compensation (docs/firmware.md, "Thrust").
     min_ratio: float = 0.107
-    #: First-order lag of each rotor's thrust, spin-up and the spin-down after the cut alike [s].
-    #: Published values for the Crazyflie run from 12.5 ms (simulators' defaults) to 145-180 ms
-    #: (identified and measured); no spin-down measurement of this vehicle exists.
-    #: Default 50 ms, inside that range (not measured; the study's sensitivity table halves and
-    #: doubles it, and it moves the flip-and-flap limit more than any other constant).
-    tau_s: float = 0.05
+    #: First-order lag of each rotor's thrust while it rises [s]. CrazyS's Crazyflie 2 model
+    #: (Silano et al. 2018, rotors_description/urdf/crazyflie2.xacro: time_constant_up 0.0125 s,
+    #: RotorS's default 1/80 s): a simulator's figure, not an identification of this vehicle.
+    tau_up_s: float = 0.0125
+    #: ... and while it falls, the spin-down after the cut [s]: the same model's time_constant_down,
+    #: 0.025 s (RotorS's 1/40 s). A brushed motor is driven up but coasts down, so the fall is the
+    #: slower one. Unmeasured for this vehicle: the project's notes give published Crazyflie values
+    #: up to 145-180 ms, and the sensitivity table brackets it from 25 to 180 ms.
+    tau_down_s: float = 0.025
     #: Electrical power of one motor at full thrust [W]. Ours: paper Sec. V's 12 W near 80 %
     #: throttle for four motors -> 12 / (4 * 0.8^1.5) = 4.2 W, with P ~ F^1.5 (momentum theory).
     power_full_W: float = 4.2
@@ -162,21 +172,32 @@ class CableTie:
     def ei_Nm2(self) -> float:
         return self.flex_modulus_Pa * self.width_m * self.thickness_m**3 / 12.0
 
-    def hinge(self, inertia_kgm2: float) -> Joint:
+    @property
+    def ei_edgewise_Nm2(self) -> float:
+        """E I of the strap bent across its width (edgewise), the stiff orientation [N m^2]."""
+        return self.flex_modulus_Pa * self.thickness_m * self.width_m**3 / 12.0
+
+    def hinge(self, inertia_kgm2: float, edgewise: bool = False) -> Joint:
         """The tie's root hinge: PRBM stiffness (the pin is put at the root, not 0.15 L from it: the
         chain's joint j3), and a damper giving the loss factor at the hinge's own frequency with
-        inertia_kgm2 (what swings about the root: the tie and the foot)."""
-        k = PRBM_GAMMA * PRBM_K_THETA * self.ei_Nm2 / self.length_m
+        inertia_kgm2 (what swings about the root: the tie and the foot). The strap bends flat (its
+        thin axis in the plane of the swing, the paper's Fig. 2b look) unless edgewise: the paper
+        does not say, so the sensitivity table brackets both."""
+        ei = self.ei_edgewise_Nm2 if edgewise else self.ei_Nm2
+        k = PRBM_GAMMA * PRBM_K_THETA * ei / self.length_m
         omega = math.sqrt(k / inertia_kgm2)
         return Joint(k, self.loss_factor * k / omega)
 
 
-def cable_tie_hinge(af: "Airframe", tie: CableTie = CableTie()) -> Joint:
-    """j3 of af as the cable tie's own bending (CableTie), for the tie and foot links af carries."""
+def cable_tie_hinge(af: "Airframe", tie: CableTie = CableTie(), edgewise: bool = False) -> Joint:
+    """j3 of af as the cable tie's own bending (CableTie), for the tie and foot links af carries
+    (times its landing_legs: the pair's ties bend side by side)."""
     tie_link, foot = af.legs[2], af.legs[3]
     l = tie_link.length_m
-    inertia = tie_link.mass_kg * l * l / 3.0 + foot.mass_kg * l * l
-    return replace(tie, length_m=l).hinge(inertia)
+    n = af.landing_legs
+    inertia = (tie_link.mass_kg * l * l / 3.0 + foot.mass_kg * l * l) / n
+    j = replace(tie, length_m=l).hinge(inertia, edgewise)
+    return Joint(n * j.k_Nm_per_rad, n * j.b_Nms_per_rad, j.rest_rad)
 
 
 #: The thigh's axial stiffness when it is rigid [N/m]: the paper's multilink chain (Sec. III.C, the
@@ -215,6 +236,10 @@ class Airframe:
     #: simplified model's leg spring (Table IV: (20, 0), (15, 0.4), (10, 0.8)) is the soft choice.
     thigh_k_N_per_m: float = RIGID_THIGH_K_N_PER_M
     thigh_b_Ns_per_m: float = RIGID_THIGH_B_NS_PER_M
+    #: How many legs land side by side and the planar chain stands for (each with its magnet): 1, or
+    #: the front pair (2) of the paper's four legs. The chain's masses, joint impedances and contact
+    #: stiffness and dampers are then the pair's sums; the trial's adhesion_N is per magnet.
+    landing_legs: int = 1
 
     @property
     def total_mass_kg(self) -> float:
@@ -234,6 +259,8 @@ class Airframe:
                 raise UsageError(f"airframe {self.name}: link {link.name}: length must be > 0 m, got {link.length_m}")
             if not (link.i_kgm2 > 0.0):
                 raise UsageError(f"airframe {self.name}: link {link.name}: inertia must be > 0 kg m^2")
+        if self.landing_legs not in (1, 2):
+            raise UsageError(f"airframe {self.name}: landing_legs must be 1 or 2 (the front pair), got {self.landing_legs}")
         if len(self.legs) != 4 or len(self.joints) != 4:
             raise UsageError(f"airframe {self.name}: the chain needs 4 leg links and 4 joints")
         for i, j in enumerate(self.joints, start=1):
@@ -265,8 +292,9 @@ class Airframe:
         r = self.rotors
         if r.thrust_map not in ("linear", "foerster"):
             raise UsageError(f"rotors.thrust_map must be 'linear' or 'foerster', got {r.thrust_map!r}")
-        if not (0.001 <= r.tau_s <= 1.0):
-            raise UsageError(f"rotors.tau_s (motor_tau_s) must be in [0.001, 1] s, got {r.tau_s}")
+        for fname in ("tau_up_s", "tau_down_s"):
+            if not (0.001 <= getattr(r, fname) <= 1.0):
+                raise UsageError(f"rotors.{fname} (motor_{fname}) must be in [0.001, 1] s, got {getattr(r, fname)}")
         if not (r.thrust_max_N > 0.0 and r.arm_m > 0.0):
             raise UsageError("rotors: thrust_max_N and arm_m must be > 0")
 
@@ -324,7 +352,35 @@ def crazyflie42_airframe() -> Airframe:
     return replace(base, name="crazyflie42", body=replace(base.body, mass_kg=body_kg), legs=legs)
 
 
-AIRFRAMES = {"paper": paper_airframe, "crazyflie42": crazyflie42_airframe}
+def crazyflie42_four_legs_airframe() -> Airframe:
+    """The 42 g vehicle with the paper's four legs (Sec. II.B: "Each support foot of the quadrotor
+    has an extended-leg mechanism"; Sec. V, Fig. 8b: "the extended legs start to interact with the
+    wall"): at a wall the front pair lands side by side, a magnet each. In the plane the pair is one
+    chain carrying both legs (twice the parts' masses, their joints in parallel: twice k and b) and
+    both contacts in parallel (twice Kn and the contact dampers and stick spring; the trial doubles
+    the adhesion, airframe.landing_legs): they share the normal and shear load through the body
+    equally, as the symmetric pair does. The rear pair (5 g) rides in the body, 37 g, at its centre;
+    its pitch inertia stays the quadrotor's (the legs' spread left out, as for the one-leg chain).
+
+    Not the default: the paper does not say where the rear pair's legs point, and the plane has no
+    place for them but the body's centre, so the front pair's doubled mass moment goes untrimmed:
+    the approach's attitude loop cannot hold 30 deg and the vehicle meets the wall at about 35 deg
+    (tests/sim_harness/plants/test_four_legs.py). With the rear pair mirrored behind the body their
+    moments would cancel; that needs the body's CoM off its centre, which the chain does not carry."""
+    one = crazyflie42_airframe()
+    legs = tuple(replace(link, mass_kg=2.0 * link.mass_kg) for link in one.legs)
+    joints = tuple(replace(j, k_Nm_per_rad=2.0 * j.k_Nm_per_rad, b_Nms_per_rad=2.0 * j.b_Nms_per_rad) for j in one.joints)
+    c = one.contact
+    contact = replace(c, kn_N_per_m=2.0 * c.kn_N_per_m, dn_Ns_per_m=2.0 * c.dn_Ns_per_m, ds_Ns_per_m=2.0 * c.ds_Ns_per_m,
+                      hold_dn_Ns_per_m=2.0 * c.hold_dn_Ns_per_m, hold_ks_N_per_m=2.0 * c.hold_ks_N_per_m)
+    body_kg = 0.042 - 2.0 * sum(LEG_PARTS_KG.values())  # the front pair is the chain
+    return replace(one, name="crazyflie42-four-legs", body=replace(one.body, mass_kg=body_kg),
+                   legs=legs, joints=joints, contact=contact, landing_legs=2,
+                   thigh_k_N_per_m=2.0 * one.thigh_k_N_per_m, thigh_b_Ns_per_m=2.0 * one.thigh_b_Ns_per_m)
+
+
+AIRFRAMES = {"paper": paper_airframe, "crazyflie42": crazyflie42_airframe,
+             "crazyflie42-four-legs": crazyflie42_four_legs_airframe}
 
 
 def airframe_by_name(name: str) -> Airframe:

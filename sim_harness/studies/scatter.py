@@ -132,7 +132,7 @@ class Scatter:
             "v0_offset_mps": "v0_mps = v_nominal_mps + x (at least 0.05 m/s)",
             "impact_pitch_offset_deg": "impact_pitch_deg = nominal + x",
             "adhesion_factor": "adhesion_N = nominal * x",
-            "motor_tau_factor": "motor_tau_s = nominal * x",
+            "motor_tau_factor": "motor_tau_up_s and motor_tau_down_s = nominal * x",
             "thrust_scale": "thrust_scale = x",
             "imu_noise_scale": "imu_noise_scale = x",
             "imu_bias_scale": "imu_bias_scale = x",
@@ -147,7 +147,8 @@ class Nominal:
 
     impact_pitch_deg: float
     adhesion_N: float
-    motor_tau_s: float
+    motor_tau_up_s: float
+    motor_tau_down_s: float
     duration_s: float
     vehicle: str = DEFAULT_VEHICLE  # the profile every trial flies (sim_harness/vehicles)
 
@@ -159,8 +160,8 @@ class Nominal:
         return cls(
             impact_pitch_deg=float(defaults["impact_pitch_deg"]),
             adhesion_N=float(defaults["adhesion_N"]),
-            # the one lag the plant flies today: vehicles.apply.trial_overrides maps it, see there
-            motor_tau_s=float(load_vehicle(vehicle).motors.tau_up_s),
+            motor_tau_up_s=float(load_vehicle(vehicle).motors.tau_up_s),
+            motor_tau_down_s=float(load_vehicle(vehicle).motors.tau_down_s),
             duration_s=float(defaults["duration_s"]),
             vehicle=vehicle,
         )

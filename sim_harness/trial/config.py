@@ -21,7 +21,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from sim_harness.core.binding import CoreParams
 
 MODELS: tuple[str, ...] = ("multilink", "simplified")
-TIES: tuple[str, ...] = ("paper", "cable-tie")
+TIES: tuple[str, ...] = ("paper", "cable-tie", "cable-tie-edgewise")
+#: The body's contact with the wall: "corners" (the box's corners meet it, Kn, body_dn, body_mu) |
+#: "none" (they pass through: the paper's model has the foot's contact only, Sec. III.C).
+BODY_CONTACTS: tuple[str, ...] = ("corners", "none")
 
 V0_RANGE_MPS = (0.05, 10.0)
 ALPHA_RANGE_DEG = (-90.0, 90.0)
@@ -49,11 +52,14 @@ class TrialConfig:
     core: "CoreParams" = field(default_factory=_default_core)
     seed: int = 0
     impact_pitch_deg: float = 30.0  # nose-down pitch flown into the wall (Fig. 8: 30 deg); sets core.approachPitch_deg
-    adhesion_N: float = 1.0  # magnet pull-off capacity
+    adhesion_N: float = 1.0  # pull-off capacity of each landing leg's magnet (paper Sec. V: "about 1 N")
     # Coulomb friction coefficient of the held foot on the wall; None: the airframe's (airframe.Contact.foot_mu,
     # inf: no limit, the paper's hypothesis d); math.inf: no limit
     foot_mu: float | None = None
-    motor_tau_s: float = 0.05  # first-order motor lag
+    # First-order motor lags while the thrust rises and while it falls (the spin-down after the cut)
+    # [s]; defaults from CrazyS's Crazyflie 2 model (airframe.Rotors, where their sources are).
+    motor_tau_up_s: float = 0.0125
+    motor_tau_down_s: float = 0.025
     thrust_scale: float = 1.0  # battery state: thrust = scale * map(command)
     imu_noise_scale: float = 1.0  # x datasheet noise densities (0: the samples repeat and the core aborts, sensor_stuck)
     imu_bias_scale: float = 1.0  # x our residual-bias sigmas (imu.py)
@@ -69,8 +75,17 @@ class TrialConfig:
     # own bending, airframe.CableTie); tie_stiffness_scale then scales that hinge's k and b.
     tie: str = "paper"
     tie_stiffness_scale: float = 1.0
+    # The body's contact with the wall (BODY_CONTACTS): the bottom of the swing's corner contact is
+    # the crowbar that levers the foot off (issue 21); "none" brackets it from the other side.
+    body_contact: str = "corners"
+    # The magnet's peel factor (capacity lost per newton of shear) and its gap falloff length [m];
+    # None: the airframe's (0.6 from the disc's geometry; 1.5 mm, its thickness). Unmeasured both.
+    magnet_peel: float | None = None
+    magnet_falloff_m: float | None = None
     duration_s: float = 4.0  # simulated time after the start command (settling needs ~2 s after contact)
-    airframe: str = "crazyflie42"  # sim_harness.plants.airframe.AIRFRAMES; the paper's masses double-count the leg
+    # sim_harness.plants.airframe.AIRFRAMES: "crazyflie42" one landing leg; "crazyflie42-four-legs" the
+    # paper's four, the front pair landing; "paper" Sec. IV.C's masses (they double-count the leg)
+    airframe: str = "crazyflie42"
     contact_law: str = "held"  # "held" | "printed" (airframe.Contact.law)
     thrust_model: str = "motors"  # "motors": thrust at the rotors; "paper_torque": tau = 0.5 L_b F_t
     # "app-config": what firmware_app/app-config builds (sensors/motors.py) | "linear" (battery-compensated,
@@ -99,7 +114,8 @@ class TrialConfig:
             if self.model != "multilink" or self.contact_law != "held":
                 raise UsageError(f"foot_mu: the friction limit belongs to the multilink model's held contact law, "
                                  f"not to model {self.model} with contact_law {self.contact_law}")
-        _check_range("motor_tau_s", self.motor_tau_s, 0.001, 1.0, "s")
+        _check_range("motor_tau_up_s", self.motor_tau_up_s, 0.001, 1.0, "s")
+        _check_range("motor_tau_down_s", self.motor_tau_down_s, 0.001, 1.0, "s")
         _check_range("thrust_scale", self.thrust_scale, 0.0, 2.0, "")
         _check_range("imu_noise_scale", self.imu_noise_scale, 0.0, 100.0, "")
         _check_range("imu_bias_scale", self.imu_bias_scale, 0.0, 100.0, "")
@@ -108,6 +124,14 @@ class TrialConfig:
         if self.tie not in TIES:
             raise UsageError(f"tie must be one of {', '.join(TIES)}, got {self.tie!r}")
         _check_range("tie_stiffness_scale", self.tie_stiffness_scale, 0.01, 100.0, "")
+        if self.magnet_peel is not None:
+            _check_range("magnet_peel", self.magnet_peel, 0.0, 2.0, "")
+        if self.magnet_falloff_m is not None:
+            _check_range("magnet_falloff_m", self.magnet_falloff_m, 1e-5, 0.1, "m")
+        if self.body_contact not in BODY_CONTACTS:
+            raise UsageError(f"body_contact must be one of {', '.join(BODY_CONTACTS)}, got {self.body_contact!r}")
+        if self.model != "multilink" and self.body_contact != "corners":
+            raise UsageError(f"body_contact: the body's wall contact belongs to the multilink chain, not to model {self.model}")
         if self.model != "multilink" and (self.tie != "paper" or self.tie_stiffness_scale != 1.0):
             raise UsageError(f"tie: the tie's hinge belongs to the multilink chain, not to model {self.model}")
         if self.thigh_k_N_per_m is not None:

@@ -10,7 +10,8 @@ tests/sim_harness/plants/test_multilink_convergence.py).
 Approach (before contact), flown as the firmware flies it: the core's setpointThrust goes to every
 motor through the firmware's attitude PID and mixer (csrc/loop.c attitudeStep, gains below), each
 motor's 16-bit command through the thrust map that firmware_app/app-config selects
-(sensors/motors.py), each rotor lagging with motor_tau_s, thrust along body z at the rotors. Nothing
+(sensors/motors.py), each rotor lagging with motor_tau_up_s / motor_tau_down_s as its thrust
+rises / falls, thrust along body z at the rotors. Nothing
 holds the weight: a command whose vertical component is short of the weight sinks, and the trial
 reports the pitch, normal speed and vertical drift it actually reached at the first touch. Along
 the flight the premise is the paper's steady dash at v0: an air drag -c (v.d)|v.d| along the
@@ -18,7 +19,8 @@ flight direction d with c set so that the commanded thrust's component along d b
 (zero where that component is not positive), acting until the foot first touches. The trial starts
 from that steady flight trimmed: the rate loop's integral holds the front/rear split whose moment
 about the composite CoM is zero (_approach_trim), as the flight before the approach leaves it. After the cut
-the rotors spin down with motor_tau_s; no other force remains.
+the rotors spin down with motor_tau_down_s; no other force remains. The rotors' work on the chain
+from the first catch on is the metric rotor_work_after_contact_J.
 
 Simplified: the paper engineer's plant (sim_harness.plants.simplified) in the same loop (see
 run_simplified).
@@ -62,6 +64,16 @@ FINE_AFTER_CATCH_S = 5e-3
 ATT_ANGLE_PID = (6.0, 3.0, 20.0)
 ATT_RATE_PID = (250.0, 500.0, 2.5, 33.3)
 ATT_DT_S = 1.0 / 500.0
+#: The energy guard [J]: mechanical energy less the input work may rise by at most this above its
+#: lowest value so far (csrc/loop.c). A quarter of the smallest energy that decides an outcome, the
+#: ~20 mJ the flip needs at 1 m/s (issue 21), and over twice the largest numerical rise seen in
+#: the default trials (2.1 mJ, flip-only at 0.5 m/s; tests/sim_harness/trial/test_energy_guard.py).
+ENERGY_TOL_J = 5e-3
+#: ... plus this fraction of the CoM's kinetic energy: after a pull-off the vehicle can fall for
+#: seconds, tumbling, and the step's relative error (about 1e-4 of the energy) then grows past any
+#: fixed figure (Kn x2 at 0.25 m/s: 5 mJ at 3.2 s, 2 m below the foot, ~6 J of kinetic energy).
+#: At the maneuver's 0.1 J it adds 0.1 mJ.
+ENERGY_TOL_REL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -78,6 +90,7 @@ class RawRun:
     first_release_t_s: float
     electrical_energy_J: float
     peak_demand_N: float  # over every plant step, not only the 1 kHz records
+    rotor_work_after_contact_J: float  # the rotors' work on the chain from the first catch on
     contact_t_s: float  # planned foot contact time
     steps: tuple  # (fine, coarse) plant steps
     airframe: Airframe
@@ -87,11 +100,11 @@ class RawRun:
 
 
 def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, contact_law: str,
-                   motor_tau_s: float, thrust_map: str, contact_scale: float = 1.0,
+                   motor_tau_s: tuple[float, float], thrust_map: str, contact_scale: float = 1.0,
                    foot_mu: float | None = None, thigh_k_N_per_m: float | None = None,
                    thigh_b_Ns_per_m: float | None = None) -> Airframe:
     """The airframe with the trial's adhesion, contact law, leg scale, thigh, foot friction (None:
-    the airframe's) and motor settings."""
+    the airframe's) and motor settings (motor_tau_s: spin-up and spin-down time constants [s])."""
     af = airframe_by_name(name)
     s = leg_stiffness_scale
     joints = tuple(replace(j, k_Nm_per_rad=j.k_Nm_per_rad * s, b_Nms_per_rad=j.b_Nms_per_rad * s) for j in af.joints)
@@ -101,23 +114,27 @@ def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, con
         thigh_k_N_per_m=af.thigh_k_N_per_m if thigh_k_N_per_m is None else thigh_k_N_per_m,
         thigh_b_Ns_per_m=(af.thigh_b_Ns_per_m if thigh_k_N_per_m is None else
                           0.0 if thigh_b_Ns_per_m is None else thigh_b_Ns_per_m),
-        contact=replace(af.contact, adhesion_N=adhesion_N, law=contact_law,
+        contact=replace(af.contact, adhesion_N=adhesion_N * af.landing_legs, law=contact_law,
                         foot_mu=af.contact.foot_mu if foot_mu is None else foot_mu,
                         kn_N_per_m=af.contact.kn_N_per_m * contact_scale,
                         hold_dn_Ns_per_m=af.contact.hold_dn_Ns_per_m * contact_scale,
                         body_dn_Ns_per_m=af.contact.body_dn_Ns_per_m * contact_scale),
-        rotors=replace(af.rotors, tau_s=motor_tau_s, thrust_map=motor_model.resolve_thrust_map(thrust_map)),
+        rotors=replace(af.rotors, tau_up_s=motor_tau_s[0], tau_down_s=motor_tau_s[1], thrust_map=motor_model.resolve_thrust_map(thrust_map)),
     )
 
 
 def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
-    af = trial_airframe(cfg.airframe, cfg.leg_stiffness_scale, cfg.adhesion_N, cfg.contact_law, cfg.motor_tau_s,
+    af = trial_airframe(cfg.airframe, cfg.leg_stiffness_scale, cfg.adhesion_N, cfg.contact_law,
+                        (cfg.motor_tau_up_s, cfg.motor_tau_down_s),
                         cfg.thrust_map, cfg.contact_scale, cfg.foot_mu, cfg.thigh_k_N_per_m,
                         cfg.thigh_b_Ns_per_m)
-    j3 = cable_tie_hinge(af) if cfg.tie == "cable-tie" else af.joints[2]
+    j3 = cable_tie_hinge(af, edgewise=cfg.tie == "cable-tie-edgewise") if cfg.tie != "paper" else af.joints[2]
     s = cfg.tie_stiffness_scale
     j3 = replace(j3, k_Nm_per_rad=j3.k_Nm_per_rad * s, b_Nms_per_rad=j3.b_Nms_per_rad * s)
-    return replace(af, joints=(*af.joints[:2], j3, af.joints[3]))
+    c = af.contact
+    contact = replace(c, magnet_peel=c.magnet_peel if cfg.magnet_peel is None else cfg.magnet_peel,
+                      magnet_falloff_m=c.magnet_falloff_m if cfg.magnet_falloff_m is None else cfg.magnet_falloff_m)
+    return replace(af, joints=(*af.joints[:2], j3, af.joints[3]), contact=contact)
 
 
 def _imu_config(seed: int, bias_scale: float, noise_scale: float,
@@ -134,7 +151,8 @@ def _imu_config(seed: int, bias_scale: float, noise_scale: float,
 def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coarse_s: float = DT_COARSE_S) -> RawRun:
     af = _cfg_airframe(cfg)
     alpha = math.radians(cfg.wall_alpha_deg)
-    p = ml.pack_params(af, alpha, paper_torque=cfg.thrust_model == "paper_torque")
+    p = ml.pack_params(af, alpha, paper_torque=cfg.thrust_model == "paper_torque",
+                       body_contact=cfg.body_contact == "corners")
     pv = ml.P(p)
     v_n = cfg.v0_mps
     q0, qd0 = ml.initial_state(pv, -math.radians(cfg.impact_pitch_deg), v_n, v_n * cfg.approach_s)
@@ -166,8 +184,8 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         drag_N = max(0.0, push)
     q0, qd0, speed = _normal_speed_at_contact(cfg, pv, q0, d, float(sum(motor_f)) * zb, af.total_mass_kg)
     loop_cfg.dragC_kgpm = drag_N / speed**2
-    ke0 = 0.5 * af.total_mass_kg * float(qd0[0] ** 2 + qd0[1] ** 2)
-    loop_cfg.energyTol_J = 0.05 + 0.5 * ke0
+    loop_cfg.energyTol_J = ENERGY_TOL_J
+    loop_cfg.energyTolRel = ENERGY_TOL_REL
 
     p_c = ffi.new("double[]", p.tolist())
     sim = ffi.new("ffsimLoop_t *")
@@ -188,7 +206,8 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         rec=rec[: ran * 10], core=core_rec[:ran], diverged=int(sim.diverged), diverge_t_s=float(sim.divergeT_s),
         catches=int(sim.catches), releases=int(sim.releases), first_catch_t_s=float(sim.firstCatch_s),
         first_release_t_s=float(sim.firstRelease_s), electrical_energy_J=float(sim.elecEnergy_J),
-        peak_demand_N=float(sim.peakDemand_N), contact_t_s=cfg.approach_s, airframe=af, params=p, v_normal_mps=v_n,
+        peak_demand_N=float(sim.peakDemand_N), rotor_work_after_contact_J=float(sim.rotorWorkAfterContact_J),
+        contact_t_s=cfg.approach_s, airframe=af, params=p, v_normal_mps=v_n,
         steps=(int(sim.fineSteps), int(sim.coarseSteps)),
         impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None,
     )
@@ -331,6 +350,7 @@ def _metrics(raw: RawRun, lib, t, R, C) -> dict:
         "peak_thigh_extension_m": float(max(0.0, thigh_e.max())),
         "thrust_on_s": float(np.count_nonzero(rear_on & (C("PHASE") >= lib.FF_PHASE_FLIP)) / 100.0),
         "electrical_energy_J": raw.electrical_energy_J,
+        "rotor_work_after_contact_J": raw.rotor_work_after_contact_J,
         "contact_t_s": raw.first_catch_t_s if raw.first_catch_t_s >= 0 else None,
         "impact_detect_t_s": detect_t,
         "impact_detect_delay_s": (detect_t - raw.first_catch_t_s) if (detect_t is not None and raw.first_catch_t_s >= 0) else None,
@@ -393,7 +413,9 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
         rec=rec, core=core_rec, diverged=int(sim.diverged), diverge_t_s=float(sim.t_s) if sim.diverged else -1.0,
         catches=1 if sim.inContact else 0, releases=int(sim.detached), first_catch_t_s=cfg.approach_s if sim.inContact else -1.0,
         first_release_t_s=float(sim.detachT_s) if sim.detached else -1.0, electrical_energy_J=float(sim.elecEnergy_J),
-        peak_demand_N=float(rec[:, lib.FFSIM_R_DEMAND].max()) if rec.size else 0.0, contact_t_s=cfg.approach_s, airframe=af, params=np.array(list(sim.plantParams)), v_normal_mps=cfg.v0_mps,
+        peak_demand_N=float(rec[:, lib.FFSIM_R_DEMAND].max()) if rec.size else 0.0,
+        rotor_work_after_contact_J=float(sim.x[5]),  # the plant integrates the thrust's work from contact
+        contact_t_s=cfg.approach_s, airframe=af, params=np.array(list(sim.plantParams)), v_normal_mps=cfg.v0_mps,
         steps=(0, int(ran) * 10 * 10),
     )
 

@@ -25,10 +25,8 @@ def trial_overrides(p: VehicleProfile, approach_cmd: float, thrust_map: str) -> 
                          "mass exists yet (sim_harness/plants/airframe.py)")
     return {
         "airframe": p.airframe.chain,
-        # The plant flies one motor lag today; the plant's split into spin-up / spin-down
-        # (TrialConfig motor_tau_up_s / motor_tau_down_s) takes these two at its merge:
-        #   "motor_tau_up_s": p.motors.tau_up_s, "motor_tau_down_s": p.motors.tau_down_s,
-        "motor_tau_s": p.motors.tau_up_s,
+        "motor_tau_up_s": p.motors.tau_up_s,
+        "motor_tau_down_s": p.motors.tau_down_s,
         "thrust_scale": raw_thrust_scale(p, approach_cmd) if thrust_map == "foerster" else 1.0,
     }
 

@@ -63,7 +63,7 @@ def test_that_a_calibrated_profile_is_written_and_flies(tmp_path, capsys):
     assert mine.imu.gyro_noise_density_dps_per_rthz == pytest.approx(p.imu.gyro_noise_density_dps_per_rthz, rel=0.10)
     capsys.readouterr()
     assert main(["sim", "--vehicle", str(prof), "--strategy", "flip-and-flap", "--duration", "1.2", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["trials"][0]["config"]["motor_tau_s"] == mine.motors.tau_up_s
+    assert json.loads(capsys.readouterr().out)["trials"][0]["config"]["motor_tau_up_s"] == mine.motors.tau_up_s
 
 
 @pytest.mark.parametrize("argv, words", [

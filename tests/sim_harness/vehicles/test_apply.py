@@ -22,7 +22,8 @@ def test_that_cf20_sets_the_trial_defaults_so_the_default_vehicle_changes_nothin
     p = load_vehicle("cf20")
     for thrust_map in ("foerster", "linear"):
         over = trial_overrides(p, 54000.0, thrust_map)
-        assert over == {"airframe": DEFAULTS["airframe"], "motor_tau_s": DEFAULTS["motor_tau_s"], "thrust_scale": 1.0}
+        assert over == {"airframe": DEFAULTS["airframe"], "motor_tau_up_s": DEFAULTS["motor_tau_up_s"],
+                        "motor_tau_down_s": DEFAULTS["motor_tau_down_s"], "thrust_scale": 1.0}
     assert imu_params(p) == ImuParams()
     assert DEFAULTS["vehicle"] == "cf20"
 
@@ -57,7 +58,7 @@ def test_that_sim_flies_a_users_profile_file_with_its_measured_motor_lag(tmp_pat
     import json
 
     trial = json.loads(capsys.readouterr().out)["trials"][0]
-    assert trial["config"]["vehicle"] == str(f) and trial["config"]["motor_tau_s"] == 0.07
+    assert trial["config"]["vehicle"] == str(f) and trial["config"]["motor_tau_up_s"] == 0.07
 
 
 def test_that_sim_with_a_missing_profile_is_one_line(capsys):
@@ -89,7 +90,8 @@ def test_that_a_sweep_flies_the_vehicle_it_is_given():
         assert cfg.vehicle == name
         assert cfg.thrust_scale == pytest.approx(trial_overrides(load_vehicle(name), 54171.0, "foerster")["thrust_scale"],
                                                  rel=1e-3)
-    assert Nominal.from_trial_defaults("cf20").motor_tau_s == DEFAULTS["motor_tau_s"]
+    n = Nominal.from_trial_defaults("cf20")
+    assert (n.motor_tau_up_s, n.motor_tau_down_s) == (DEFAULTS["motor_tau_up_s"], DEFAULTS["motor_tau_down_s"])
 
 
 def test_that_sim_flies_the_papers_approach_at_the_speed_the_planner_predicts(capsys):
@@ -127,4 +129,4 @@ def test_that_sweep_and_tune_carry_the_vehicle_in_their_nominal_and_cf20_keeps_t
     assert scatter_and_nominal(args("cf20"))[1] is None  # the TrialConfig defaults, as before
     nominal = scatter_and_nominal(args("cf21", 2.5))[1]
     assert nominal.vehicle == "cf21" and nominal.duration_s == 2.5
-    assert nominal.motor_tau_s == load_vehicle("cf21").motors.tau_up_s
+    assert nominal.motor_tau_up_s == load_vehicle("cf21").motors.tau_up_s
