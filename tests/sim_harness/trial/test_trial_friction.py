@@ -77,12 +77,14 @@ ISSUE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05)
 
 def test_that_the_catch_skids_below_the_friction_it_needs_and_the_flip_changes():
     # The -30 deg wall's catch needs mu >= 1.67 to stop the foot along the wall: at 0.5 it skids
-    # about 8 mm and the flip's apex moves by about 4.6 deg (issue 21); with no limit the foot stays.
+    # about 8 mm (issue 21); with no limit the foot stays. The apex moved 4.6 deg in issue 21's
+    # start state; with the approach solved for the normal speed at contact (and so the tangential
+    # speed it leaves) it moves 1.8 deg: still a skid that changes the flip.
     stuck = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, **ISSUE_MOTORS), record=False).metrics
     skid = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, foot_mu=0.5, **ISSUE_MOTORS), record=False).metrics
     assert stuck["foot_slide_m"] == 0.0
     assert skid["foot_slide_m"] == pytest.approx(8e-3, abs=2e-3)
-    assert stuck["min_theta_deg"] - skid["min_theta_deg"] == pytest.approx(4.6, abs=1.0)
+    assert stuck["min_theta_deg"] - skid["min_theta_deg"] == pytest.approx(1.8, abs=0.5)
 
 
 def test_that_a_skidding_catch_turns_a_perch_into_a_slide_on_the_vertical_wall():
