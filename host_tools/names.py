@@ -31,6 +31,7 @@ ABORT_REASONS: tuple[str, ...] = (
 )
 
 STRATEGIES: tuple[str, ...] = ("flip", "flip-and-flap")  # ffStrategy_t order
+SENSORS: tuple[str, ...] = ("mpu9250", "bmi088")  # ffSensor_t order: the CF2.0's and the CF2.1's IMU
 
 # A trial's outcome: the one vocabulary of `sim`, `sweep`, `analyze` and every plot title.
 # The simulation judges the plant's truth (sim_harness/trial/outcome.py); a flight log is

@@ -6,8 +6,8 @@
  *
  * file:   FF_GOLDEN_MAGIC, FF_GOLDEN_VERSION, vectorCount, configSize,
  *         configFieldCount, then per ffConfig_t field: name[32], offset, size
- * vector: FF_GOLDEN_VECTOR_MAGIC, name[48], configSource, params[20]
- *         (strategy, then the 19 floats in ffParams_t order), adapter rc,
+ * vector: FF_GOLDEN_VECTOR_MAGIC, name[48], configSource, params[21]
+ *         (strategy, the 19 floats, sensor: ffParams_t order), adapter rc,
  *         config bytes (configSize rounded up to 4), init rc, tickCount
  * tick:   flags, si[8] (acc xyz, gyro xyz, roll, pitch as float bits), tick,
  *         cmd, adapter ok, input[12], output[17] (see the field tables)
@@ -29,7 +29,7 @@
 #define FF_GOLDEN_TICK_SI 0x1u     /* convert si[] with ffAdapterSampleFromSi */
 #define FF_GOLDEN_TICK_RESET 0x2u  /* ffCoreReset before this tick */
 
-#define FF_GOLDEN_PARAM_WORDS 20u
+#define FF_GOLDEN_PARAM_WORDS 21u
 #define FF_GOLDEN_SI_WORDS 8u
 #define FF_GOLDEN_INPUT_WORDS 12u
 #define FF_GOLDEN_OUTPUT_WORDS 17u

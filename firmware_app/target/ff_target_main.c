@@ -143,6 +143,7 @@ static void targetParamsFromWords(const uint32_t *w, ffParams_t *p)
   p->stuckTime_s = targetFloat(w[17]);
   p->clipTime_s = targetFloat(w[18]);
   p->flapArmRate_dps = targetFloat(w[19]);
+  p->sensor = (uint8_t)w[20];
 }
 
 static void targetInputToWords(const ffInput_t *in, uint32_t *w)

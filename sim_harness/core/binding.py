@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from host_tools.errors import UsageError
-from host_tools.names import ABORT_REASONS, PHASES, STRATEGIES
+from host_tools.names import ABORT_REASONS, PHASES, SENSORS, STRATEGIES
 from sim_harness.core._ffcore import ffi, lib
 
 __all__ = [
@@ -35,14 +35,18 @@ CMDS: dict[str, int] = {"none": lib.FF_CMD_NONE, "start": lib.FF_CMD_START, "sto
 TICK_HZ: int = lib.FF_TICK_HZ
 
 
-def _c_defaults() -> dict[str, float | str]:
+_CHOICES: dict[str, tuple[str, ...]] = {"strategy": STRATEGIES, "sensor": SENSORS}  # the uint8 fields
+
+
+def _c_defaults(sensor: str = SENSORS[0]) -> dict[str, float | str]:
     p = ffi.new("ffParams_t *")
     lib.ffAdapterParamsDefault(p)
+    lib.ffAdapterParamsSetSensor(p, SENSORS.index(sensor))
     out: dict[str, float | str] = {}
     for name, _ in ffi.typeof("ffParams_t").fields:
         v = getattr(p, name)
         # float32 -> the decimal it was written as (0.1f -> 0.1).
-        out[name] = STRATEGIES[v] if name == "strategy" else float(f"{v:.7g}")
+        out[name] = _CHOICES[name][v] if name in _CHOICES else float(f"{v:.7g}")
     return out
 
 
@@ -73,6 +77,15 @@ class CoreParams:
     stuckTime_s: float = float(_D["stuckTime_s"])  # unchanged IMU this long -> fault
     clipTime_s: float = float(_D["clipTime_s"])  # IMU at its clip limit this long -> fault
     flapArmRate_dps: float = float(_D["flapArmRate_dps"])  # flip-up rate that arms the flap
+    sensor: str = str(_D["sensor"])  # "mpu9250" (CF2.0) | "bmi088" (CF2.1): clip limits (ffAdapterConfigFromParams)
+
+    @classmethod
+    def for_sensor(cls, sensor: str, **overrides: float | str) -> "CoreParams":
+        """The defaults for that IMU (ffAdapterParamsSetSensor: its clip limits and detector default)."""
+        if sensor not in SENSORS:
+            raise UsageError(f"core param sensor = {sensor!r} unknown: allowed {', '.join(SENSORS)}")
+        d = _c_defaults(sensor)
+        return cls(**{**{f.name: d[f.name] for f in fields(cls)}, **overrides})
 
 
 def param_ranges(params: CoreParams | None = None) -> dict[str, tuple[float, float, str]]:
@@ -105,14 +118,14 @@ def param_ranges(params: CoreParams | None = None) -> dict[str, tuple[float, flo
 
 
 def _c_params(params: CoreParams):  # -> cdata ffParams_t *
-    if params.strategy not in STRATEGIES:
-        raise UsageError(
-            f"core param strategy = {params.strategy!r} unknown: allowed {', '.join(STRATEGIES)}"
-        )
     p = ffi.new("ffParams_t *")
-    p.strategy = STRATEGIES.index(params.strategy)
+    for name, allowed in _CHOICES.items():
+        value = getattr(params, name)
+        if value not in allowed:
+            raise UsageError(f"core param {name} = {value!r} unknown: allowed {', '.join(allowed)}")
+        setattr(p, name, allowed.index(value))
     for f in fields(params):
-        if f.name == "strategy":
+        if f.name in _CHOICES:
             continue
         value = getattr(params, f.name)
         try:
@@ -280,6 +293,28 @@ class Core:
             lib.ffHarnessRunSi(self.c, ffi.cast("ffHarnessSample_t *", ffi.from_buffer(samples)),
                                ffi.cast("ffOutput_t *", ffi.from_buffer(out)), len(samples))
         return out
+
+    def run_watched(self, samples: np.ndarray, per_tick: int = 10) -> tuple[np.ndarray, np.ndarray]:
+        """The firmware's 1 kHz path: the cut watch on every SAMPLE_DTYPE row, a core step on every
+        per_tick-th (with its tick and cmd). Returns (OUTPUT_DTYPE rows, one per step; the watch's
+        answer per sample, bool)."""
+        samples = np.ascontiguousarray(samples, dtype=SAMPLE_DTYPE)
+        out = np.zeros(len(samples) // per_tick, dtype=OUTPUT_DTYPE)
+        cut = np.zeros(len(samples), dtype=np.uint8)
+        if len(samples):
+            lib.ffHarnessRunWatched(self.c, ffi.cast("ffHarnessSample_t *", ffi.from_buffer(samples)),
+                                    ffi.cast("ffOutput_t *", ffi.from_buffer(out)),
+                                    ffi.cast("uint8_t *", ffi.from_buffer(cut)), len(samples), per_tick)
+        return out, cut.astype(bool)
+
+    def watch(self, acc_g: Sequence[float], gyro_dps: Sequence[float], roll_deg: float = 0.0,
+              pitch_deg: float = 0.0) -> bool:
+        """ffCoreWatch on one 1 kHz SI sample through the adapter: True when the motors must be cut now."""
+        for i in range(3):
+            self._acc[i] = acc_g[i]
+            self._gyro[i] = gyro_dps[i]
+        lib.ffAdapterSampleFromSi(self._acc, self._gyro, roll_deg, pitch_deg, 0, CMDS["none"], self._in)
+        return bool(lib.ffCoreWatch(self.c, self._in))
 
     def run_fixed(self, inputs: np.ndarray) -> np.ndarray:
         """As run, for INPUT_DTYPE rows (fixed point, no adapter)."""

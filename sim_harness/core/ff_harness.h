@@ -24,6 +24,14 @@ typedef struct {
 /** Steps the core on n SI samples through the adapter; out[i] is the output of in[i]. */
 void ffHarnessRunSi(ffCore_t *core, const ffHarnessSample_t *in, ffOutput_t *out, size_t n);
 
+/**
+ * The firmware's 1 kHz path on n SI samples: ffCoreWatch on every sample
+ * (cut[i] its answer, 0 or 1), then ffCoreStep on every perTick-th one (in[i]
+ * with i % perTick == perTick - 1, with its tick and cmd) into out[i / perTick].
+ */
+void ffHarnessRunWatched(ffCore_t *core, const ffHarnessSample_t *in, ffOutput_t *out, uint8_t *cut,
+                         size_t n, size_t perTick);
+
 /** Steps the core on n fixed-point inputs (no adapter); out[i] is the output of in[i]. */
 void ffHarnessRunFixed(ffCore_t *core, const ffInput_t *in, ffOutput_t *out, size_t n);
 

@@ -21,8 +21,8 @@ from host_tools.names import ABORT_REASONS, PHASES
 
 from sim_harness.core.binding import CoreOutput, CoreParams, TICK_HZ, config_from_params
 
-ACC_CLIP_G = 16.0
-GYRO_CLIP_DPS = 2000.0
+ACC_ADAPTER_LIMIT_G = 24.0  # the adapter saturates acc at the widest sensor range (FF_ACC_RANGE_MAX_Q16)
+GYRO_ADAPTER_LIMIT_DPS = 2000.0
 ATTITUDE_MAX_DEG = 180.0
 PERCH_ACC_TOL_G = 0.5  # perched needs | |acc| - 1 g | below this (held, not falling)
 MEAN_TICKS = 32.0  # running-mean time constant of the detector [ticks] (2^FF_MEAN_SHIFT)
@@ -65,12 +65,17 @@ def thrust_command_from_n(total_n: float) -> int:
     return min(int(u + 0.5), 65535)
 
 
-def _at_clip(x: float, clip: float) -> bool:
-    """Whether the adapter's Q16.16 of x (float32, clamped, rounded to nearest) sits on the clip limit:
-    15.999995 g rounds to 16 g exactly, as in C."""
+def _adapter_q16(x: float, limit: float) -> int:
+    """The adapter's Q16.16 of x: float32, saturated at limit, rounded to nearest (as in C)."""
+    f = np.float32(min(max(x, -limit), limit))
+    return int(round(float(np.float32(f * np.float32(Q16)))))
 
-    f = np.float32(min(max(x, -clip), clip))
-    return abs(round(float(np.float32(f * np.float32(Q16))))) >= clip * Q16
+
+def _at_clip(x: float, adapter_limit: float, range_q16: int, clip_q16: int) -> bool:
+    """Whether the core sees x (through the adapter, then saturated at the sensor's range) at or above
+    its clip level."""
+    q = min(max(_adapter_q16(x, adapter_limit), -range_q16), range_q16)
+    return abs(q) >= clip_q16
 
 
 def _ticks(t_s: float) -> int:
@@ -96,6 +101,9 @@ class _State:
     have_tick: bool = False
     impact: bool = False
     flap_armed: bool = False
+    watch_peak: float | None = None  # largest watched statistic since the last step [g]
+    watch_clip: bool = False
+    watch_cut: bool = False
 
 
 class CoreRef:
@@ -103,10 +111,11 @@ class CoreRef:
 
     def __init__(self, params: CoreParams | None = None) -> None:
         self.params = params if params is not None else CoreParams()
-        config_from_params(self.params)  # the same refusals as the C core
+        c = config_from_params(self.params)  # the same refusals (and clip levels) as the C core
         p = self.params
+        self.acc_range_g, self.gyro_range_dps = c.accRangeQ16 / Q16, c.gyroRangeQ16 / Q16
+        self._acc_q, self._gyro_q = (c.accRangeQ16, c.accClipQ16), (c.gyroRangeQ16, c.gyroClipQ16)
         self.approach_us = _ticks(p.approachDuration_s) * TICK_US
-        self.arm_us = _ticks(p.armDelay_s) * TICK_US
         self.perch_hold_us = _ticks(p.perchHold_s) * TICK_US
         self.flip_timeout_us = _ticks(p.flipTimeout_s) * TICK_US
         self.flap_timeout_us = _ticks(p.flapTimeout_s) * TICK_US
@@ -130,6 +139,26 @@ class CoreRef:
         self._enter("abort")
         self.s.abort = _A[reason]
 
+    def _acc_clipped(self, acc: Sequence[float]) -> bool:
+        return any(_at_clip(a, ACC_ADAPTER_LIMIT_G, *self._acc_q) for a in acc)
+
+    def watch(self, acc_g: Sequence[float], gyro_dps: Sequence[float], roll_deg: float = 0.0,
+              pitch_deg: float = 0.0) -> bool:
+        """ffCoreWatch: one 1 kHz sample; True when the motors must be cut now."""
+        s = self.s
+        raw = [*acc_g, *gyro_dps, roll_deg, pitch_deg]
+        valid = all(math.isfinite(v) for v in raw) and abs(roll_deg) <= ATTITUDE_MAX_DEG \
+            and abs(pitch_deg) <= ATTITUDE_MAX_DEG
+        if not valid or PHASES[s.phase] != "approach":
+            return s.watch_cut
+        acc = [min(max(a, -self.acc_range_g), self.acc_range_g) for a in acc_g]
+        clipped = self._acc_clipped(acc_g)
+        detect = detect_g(acc, s.mean)
+        s.watch_peak = detect if s.watch_peak is None else max(s.watch_peak, detect)
+        s.watch_clip = s.watch_clip or clipped
+        s.watch_cut = s.watch_cut or clipped or detect > self.params.impactAcc_g
+        return s.watch_cut
+
     def step(self, acc_g: Sequence[float], gyro_dps: Sequence[float], roll_deg: float, pitch_deg: float,
              tick: int, cmd: str = "none", dt_us: int = TICK_US) -> CoreOutput:
         p, s = self.params, self.s
@@ -139,13 +168,14 @@ class CoreRef:
         valid = all(math.isfinite(v) for v in raw) and abs(roll_deg) <= ATTITUDE_MAX_DEG \
             and abs(pitch_deg) <= ATTITUDE_MAX_DEG
         if valid:
-            acc = [min(max(a, -ACC_CLIP_G), ACC_CLIP_G) for a in acc_g]
-            gyro = [min(max(g, -GYRO_CLIP_DPS), GYRO_CLIP_DPS) for g in gyro_dps]
+            acc = [min(max(a, -self.acc_range_g), self.acc_range_g) for a in acc_g]
+            gyro = [min(max(g, -self.gyro_range_dps), self.gyro_range_dps) for g in gyro_dps]
         else:  # the adapter hands the core a zeroed sample
             acc, gyro, pitch_deg = [0.0] * 3, [0.0] * 3, 0.0
-        acc_clipped = any(_at_clip(a, ACC_CLIP_G) for a in acc)
-        gyro_y_clipped = _at_clip(gyro[1], GYRO_CLIP_DPS)
-        clipped = acc_clipped or any(_at_clip(g, GYRO_CLIP_DPS) for g in gyro)
+        acc_clipped = self._acc_clipped(acc_g if valid else acc)
+        gyro_clip = [_at_clip(g, GYRO_ADAPTER_LIMIT_DPS, *self._gyro_q) for g in (gyro_dps if valid else gyro)]
+        gyro_y_clipped = gyro_clip[1]
+        clipped = acc_clipped or any(gyro_clip)
         tick_ok = (not s.have_tick) or tick == ((s.last_tick + 1) & 0xFFFFFFFF)
         s.last_tick, s.have_tick = tick, True
         if valid:
@@ -158,6 +188,10 @@ class CoreRef:
             s.clip_ticks = s.clip_ticks + 1 if clipped else 0
 
         detect = detect_g(acc, s.mean)
+        if s.watch_peak is not None and s.watch_peak > detect:
+            detect = s.watch_peak  # max-held over the watched 1 kHz samples
+        hit = detect > p.impactAcc_g or acc_clipped or s.watch_clip
+        s.watch_peak, s.watch_clip, s.watch_cut = None, False, False
         rate = -gyro[1] * DEG
         pitch_step = -gyro[1] * dt_us * 1e-6
         est_pitch = pitch_deg if valid else s.last_est_pitch_deg
@@ -186,7 +220,7 @@ class CoreRef:
             if cmd == "start" and valid:
                 self._enter("approach")
         elif phase == "approach":
-            if s.phase_us >= self.arm_us and (detect > p.impactAcc_g or acc_clipped):
+            if hit:  # no arm delay (ff_core.c)
                 self._enter("impact")
                 s.impact_tick = tick
                 s.impact = True

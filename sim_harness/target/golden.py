@@ -20,6 +20,7 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from host_tools.names import SENSORS
 from sim_harness.core import _ffcore
 from sim_harness.sensors.imu import lpf2p_reference
 
@@ -59,8 +60,10 @@ PARAM_FIELDS: tuple[str, ...] = (
     "stuckTime_s",
     "clipTime_s",
     "flapArmRate_dps",
+    "sensor",
 )
 PARAM_WORDS = len(PARAM_FIELDS)
+INT_PARAMS: frozenset[str] = frozenset({"strategy", "sensor"})  # uint8 fields: packed as integers
 INPUT_FIELDS: tuple[str, ...] = (
     "accQ16[0]", "accQ16[1]", "accQ16[2]", "gyroQ16[0]", "gyroQ16[1]", "gyroQ16[2]",
     "rollQ16", "pitchQ16", "tick", "cmd", "valid", "dtUs",
@@ -485,7 +488,11 @@ def config_vectors() -> list[Vector]:
     base = default_params(1)
     for value in (2.0, 255.0):
         out.append(_short_run(_with_param(base, "strategy", value), f"config-strategy-{int(value)}"))
-    for name in PARAM_FIELDS[1:]:
+    for value in (1.0, 2.0, 255.0):  # the BMI088, then unknown sensors
+        out.append(_short_run(_with_param(base, "sensor", value), f"config-sensor-{int(value)}"))
+    for name in PARAM_FIELDS:
+        if name in INT_PARAMS:
+            continue
         for k, value in enumerate(_float_cases(name)):
             out.append(_short_run(_with_param(base, name, value), f"param-{name}-{k}"))
     for k, value in enumerate(flap_thrust_tie_cases()):
@@ -523,9 +530,8 @@ def default_config() -> dict[str, int]:
 def _params_cdata(params: tuple[float, ...]) -> Any:
     ffi, _ = _lib()
     p = ffi.new("ffParams_t *")
-    p.strategy = int(params[0]) & 0xFF
-    for name, value in zip(PARAM_FIELDS[1:], params[1:]):
-        setattr(p, name, float(np.float32(value)))
+    for name, value in zip(PARAM_FIELDS, params):
+        setattr(p, name, int(value) & 0xFF if name in INT_PARAMS else float(np.float32(value)))
     return p
 
 
@@ -572,7 +578,8 @@ def _vector_from_log(name: str, log: Any, cfg: Any) -> Vector:
     cmd = np.zeros(n, dtype=np.uint32)
     cmd[_start_index(log, t_s)] = CMD_START
     strategy = 1 if cfg.strategy == "flip-and-flap" else 0
-    params = tuple(float(strategy) if f == "strategy" else float(getattr(cfg.core, f)) for f in PARAM_FIELDS)
+    choice = {"strategy": float(strategy), "sensor": float(SENSORS.index(cfg.core.sensor))}
+    params = tuple(choice[f] if f in choice else float(getattr(cfg.core, f)) for f in PARAM_FIELDS)
     return si_samples(name, data[:, 0:3], data[:, 3:6], data[:, 6], data[:, 7], cmd, params=params)
 
 
@@ -613,8 +620,7 @@ def expected_words(v: Vector) -> tuple[np.ndarray, np.ndarray]:
     header = [VECTOR_MAGIC]
     header += list(np.frombuffer(_name_bytes(v.name, NAME_LEN), dtype="<u4"))
     header.append(source)
-    header.append(int(params[0]) & 0xFF)
-    header += [_f32_bits(x) for x in params[1:]]
+    header += [int(x) & 0xFF if name in INT_PARAMS else _f32_bits(x) for name, x in zip(PARAM_FIELDS, params)]
     header.append(adapter_rc & 0xFFFFFFFF)
     header += list(np.frombuffer(config_bytes, dtype="<u4"))
     header.append(init_rc & 0xFFFFFFFF)

@@ -53,8 +53,8 @@ def random_params():
     p = ffi.new("ffParams_t *")
     lib.ffAdapterParamsDefault(p)
     for name, _ in ffi.typeof("ffParams_t").fields:
-        if name == "strategy":
-            p.strategy = int(rng.integers(0, 3))
+        if name in ("strategy", "sensor"):
+            setattr(p, name, int(rng.integers(0, 3)))
         elif rng.random() < 0.3:
             setattr(p, name, float(rng.choice([np.nan, np.inf, -np.inf, -1e30, 1e30, 0.0, -1.0,
                                                rng.uniform(0, 100)])))

@@ -25,6 +25,8 @@ int ffProbePhaseAfterStart(void)
   cfg.thetaRefQ16 = 180 * 65536; cfg.perchRateQ16 = 65536; cfg.perchBandQ16 = 65536; cfg.perchHoldTicks = 1;
   cfg.flapArmRateQ16 = 20 * 65536;
   cfg.flipTimeoutTicks = 1; cfg.flapTimeoutTicks = 1; cfg.stuckTicks = 1; cfg.clipTicks = 1;
+  cfg.accRangeQ16 = cfg.accClipQ16 = FF_ACC_RANGE_MPU9250_Q16;
+  cfg.gyroRangeQ16 = cfg.gyroClipQ16 = FF_GYRO_RANGE_Q16;
   if (ffCoreInit(&core, &cfg) != FF_OK) { return -1; }
   ffInput_t in = {{0, 0, 65536}, {0, 0, 0}, 0, 0, 1, FF_CMD_START, true, 10000};
   ffOutput_t out;

@@ -33,7 +33,7 @@ EDGES: dict[str, tuple[float, float, float, float]] = {
     "clipTime_s": (-0.01, 1e30, 0.01, 60.0),
     "flapArmRate_dps": (4.999, 500.001, 5.0, 500.0),
 }
-NUMERIC = [f.name for f in dataclasses.fields(CoreParams) if f.name != "strategy"]
+NUMERIC = [f.name for f in dataclasses.fields(CoreParams) if f.name not in ("strategy", "sensor")]
 
 
 def _error_of(ff, params: CoreParams) -> str:
@@ -128,6 +128,11 @@ CONFIG_EDGES = {  # field: (error, a value below, a value above)
     "flapTimeoutTicks": ("flapTimeout_s", 0, 6001),
     "stuckTicks": ("stuckTime_s", 0, 6001),
     "clipTicks": ("clipTime_s", 0, 6001),
+    "accRangeQ16": ("sensor", 2 * Q16 - 1, 24 * Q16 + 1),
+    "gyroRangeQ16": ("sensor", 125 * Q16 - 1, 2000 * Q16 + 1),
+    # the clip level lies in [range / 2, range] (the MPU-9250's 16 g and 2000 deg/s here)
+    "accClipQ16": ("sensor", 8 * Q16 - 1, 16 * Q16 + 1),
+    "gyroClipQ16": ("sensor", 1000 * Q16 - 1, 2000 * Q16 + 1),
 }
 
 
@@ -172,3 +177,15 @@ def test_that_the_approach_thrust_in_newtons_becomes_the_raw_command_of_foerster
         u = raw
         per_motor = 2.130295e-11 * u * u + 1.032633e-6 * u + 5.484560e-4
         assert 4 * per_motor == pytest.approx(total_n, abs=4 * (2 * 2.130295e-11 * u + 1.032633e-6))
+
+
+def test_that_an_unknown_sensor_name_is_refused_with_the_allowed_ones():
+    with pytest.raises(UsageError, match="sensor = 'lsm6' unknown: allowed mpu9250, bmi088"):
+        Core(CoreParams(sensor="lsm6"))
+
+
+@pytest.mark.parametrize("sensor", ["mpu9250", "bmi088"])
+def test_that_each_sensors_defaults_are_valid_and_name_it(sensor):
+    p = CoreParams.for_sensor(sensor)
+    assert p.sensor == sensor
+    Core(p)

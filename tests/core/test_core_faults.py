@@ -63,33 +63,70 @@ def test_that_gyro_saturation_before_the_impact_is_only_a_clip_fault_after_the_c
     assert d.step(APPROACH, gyro=(0.0, 2000.0, 0.0), pitch=-30.0).phase == "approach"
 
 
-@pytest.mark.parametrize("acc, gyro", [
-    ((16.0, 0.0, 1.0), (0.0, 0.0, 0.0)),      # at the acc clip limit
-    ((0.0, 0.0, -40.0), (0.0, 0.0, 0.0)),     # beyond it: saturated to -16 g
-    ((0.0, 0.0, 1.2), (0.0, 2000.0, 0.0)),    # at the gyro clip limit
-    ((0.0, 0.0, 1.2), (-1e6, 0.0, 0.0)),      # far beyond it
-])
-def test_that_a_value_pinned_at_the_clip_limit_aborts_after_the_clip_time(acc, gyro):
-    d = _approaching(impactAcc_g=16.0, armDelay_s=3.0)  # keep the detector out of the way
+# What a saturated sensor reads after the firmware's scaling (ff_adapter.h, FF_ADAPTER_CLIP_PERCENT):
+# the MPU-9250's acc 15.9995 g / accScale, its gyro (32767 - bias) x 4000 / 65536 deg/s.
+SATURATED_ACC_G = 15.9995 / 1.02  # accScale 1.02: 15.686 g
+SATURATED_GYRO_DPS = (32767 - 30) * 4000 / 65536  # a bias of 30 LSB: 1998.1 deg/s
+
+
+@pytest.mark.parametrize("gyro", [(0.0, 2000.0, 0.0), (-1e6, 0.0, 0.0), (0.0, 0.0, SATURATED_GYRO_DPS)])
+def test_that_a_gyro_pinned_at_its_clip_level_in_the_approach_aborts_after_the_clip_time(gyro):
+    d = _approaching(impactAcc_g=16.0)  # keep the deceleration test out of the way
     n = d.ticks(d.params.clipTime_s)
     for _ in range(n - 1):
-        assert d.step(acc, gyro=gyro, pitch=-30.0).phase == "approach"
-    out = d.step(acc, gyro=gyro, pitch=-30.0)
+        assert d.step(APPROACH, gyro=gyro, pitch=-30.0).phase == "approach"
+    out = d.step(APPROACH, gyro=gyro, pitch=-30.0)
     assert (out.phase, out.abort_reason, out.mode) == ("abort", "sensor_clipped", "off")
 
 
-def test_that_a_short_clip_like_an_impact_peak_is_no_fault():
-    d = _approaching(impactAcc_g=16.0, armDelay_s=3.0)
+@pytest.mark.parametrize("acc", [(0.0, 0.0, SATURATED_ACC_G), (0.0, 0.0, -40.0), (0.0, 16.0, 1.0)])
+def test_that_a_saturated_accelerometer_reading_below_16_g_is_an_impact_in_the_approach(acc):
+    # the issue's defect: only exactly 16 g counted, and a saturated MPU-9250 reads 15.9995 g / accScale
+    d = _approaching(impactAcc_g=16.0)
+    assert d.step(APPROACH, pitch=-30.0).phase == "approach"
+    assert d.step(acc, pitch=-30.0).phase == "impact"
+
+
+def test_that_a_saturated_gyro_y_after_the_impact_aborts_at_once_though_it_reads_below_2000_dps():
+    # the issue's case: 1999.94 deg/s after the impact gave no abort
+    for rate in (1999.94, SATURATED_GYRO_DPS):
+        d = Drive()
+        d.impact()
+        out = d.step(HOVER, gyro=(0.0, rate, 0.0))
+        assert (out.phase, out.abort_reason, out.mode) == ("abort", "sensor_clipped", "off")
+
+
+def test_that_an_accelerometer_pinned_after_the_impact_aborts_after_the_clip_time():
+    d = Drive()
+    d.impact()
+    n = d.ticks(d.params.clipTime_s)
+    outs = [d.step((0.0, 0.0, SATURATED_ACC_G), gyro=(0.0, 100.0, 0.0)) for _ in range(n)]
+    assert [o.phase for o in outs[:-1]] == ["flip"] * (n - 1)
+    assert (outs[-1].phase, outs[-1].abort_reason, outs[-1].mode) == ("abort", "sensor_clipped", "off")
+
+
+def test_that_a_short_clip_after_the_impact_like_its_peak_is_no_fault():
+    d = Drive()
+    d.impact()
     for _ in range(3):
         for _ in range(d.ticks(d.params.clipTime_s) - 1):
-            d.step((0.0, 0.0, 16.0), pitch=-30.0)
-        assert d.step(APPROACH, pitch=-30.0).phase == "approach"
+            d.step((0.0, 0.0, 16.0), gyro=(0.0, 100.0, 0.0))
+        assert d.step(HOVER, gyro=(0.0, 100.0, 0.0)).phase == "flip"
 
 
-def test_that_just_below_the_clip_limit_is_no_fault():
-    d = _approaching(impactAcc_g=16.0, armDelay_s=3.0)
+def test_that_just_below_the_clip_level_is_no_fault():
+    d = _approaching(impactAcc_g=16.0)
     for _ in range(3 * d.ticks(d.params.clipTime_s)):
-        assert d.step((0.0, 0.0, 15.999), gyro=(0.0, 1999.9, 0.0), pitch=-30.0).phase == "approach"
+        assert d.step((0.0, 0.0, 15.5), gyro=(0.0, 1939.0, 0.0), pitch=-30.0).phase == "approach"
+
+
+def test_that_a_bmi088_reading_of_20_g_is_no_clip_where_it_would_be_on_the_mpu9250():
+    d = _approaching(impactAcc_g=16.0, sensor="bmi088")
+    for _ in range(3 * d.ticks(d.params.clipTime_s)):
+        assert d.step((0.0, 0.0, 20.0), pitch=-30.0).phase == "approach"
+    assert d.step((0.0, 0.0, 23.5), pitch=-30.0).phase == "impact"  # 97 % of 24 g: 23.28 g
+    d = _approaching(impactAcc_g=16.0)
+    assert d.step((0.0, 0.0, 20.0), pitch=-30.0).phase == "impact"
 
 
 @pytest.mark.parametrize("jump", [0, 2, -1, 1000])

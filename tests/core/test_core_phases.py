@@ -29,18 +29,28 @@ def test_that_start_enters_the_approach_flying_the_commanded_pitch_and_thrust():
     assert out.motor == (0.0,) * 4 and out.flap_thrust == 0.0
 
 
-def test_that_the_detector_is_disarmed_during_the_arm_delay():
-    d = Drive()
-    d.approach(n=d.ticks(d.params.armDelay_s) - 2)
-    assert d.step(HIT, pitch=-30.0).phase == "approach"  # armDelay - 1 tick after start
+@pytest.mark.parametrize("strategy", ["flip", "flip-and-flap"])
+def test_that_a_hit_inside_the_arm_delay_is_the_impact_with_motors_off_then_flip(strategy):
+    # the issue's case: a 6 g hit 0.3 s after START left the motors at approach thrust for 3.66 s
+    d = Drive(strategy=strategy)
+    d.approach(n=d.ticks(0.3) - 1)
+    assert d.tick - 1 < d.ticks(d.params.armDelay_s)
+    out = d.step(HIT, pitch=-30.0)
+    assert (out.phase, out.mode, out.impact_tick) == ("impact", "off", d.tick)
+    assert d.step(HIT, gyro=(0.0, 300.0, 0.0), pitch=-30.0).phase == "flip"
 
 
-def test_that_the_detector_is_armed_from_the_arm_delay_on():
+def test_that_a_clip_inside_the_arm_delay_is_the_impact_too():
+    d = Drive(impactAcc_g=16.0)  # only the clip can say it
+    d.approach(n=1)
+    out = d.step((0.0, 0.0, 15.9995), pitch=-30.0)  # the MPU-9250 saturated
+    assert (out.phase, out.mode) == ("impact", "off")
+
+
+def test_that_the_hit_on_the_first_approach_tick_is_the_impact():
     d = Drive()
-    start = d.approach(n=d.ticks(d.params.armDelay_s) - 1)
-    out = d.step(HIT, pitch=-30.0)  # exactly armDelay after the start tick
-    assert out.phase == "impact" and out.impact_tick == d.tick
-    assert d.tick - d.ticks(d.params.armDelay_s) == 1 and start.phase == "approach"
+    d.start()
+    assert d.step(HIT, pitch=-30.0).phase == "impact"
 
 
 def test_that_the_approach_times_out_to_abort_with_motors_off():
@@ -259,8 +269,8 @@ def test_that_every_output_field_is_written_every_tick(ff):
 def test_that_the_tracked_pitch_saturates_instead_of_wrapping():
     d = Drive(strategy="flip", flipTimeout_s=60.0)
     d.impact()
-    for _ in range(1700):  # 1999 deg/s nose-up for 17 s: beyond the Q16.16 range of 32768 deg
-        out = d.step(HOVER, gyro=(0.0, -1999.0, 0.0))
+    for _ in range(1800):  # 1900 deg/s nose-up (below the clip level) for 18 s: beyond Q16.16's 32768 deg
+        out = d.step(HOVER, gyro=(0.0, -1900.0, 0.0))
     assert out.phase == "flip"
     assert out.pitch_deg == pytest.approx(32768.0, abs=1e-3)
     assert out.theta_rad > 500.0  # theta follows, saturated too, never negative

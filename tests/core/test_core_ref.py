@@ -80,7 +80,7 @@ def _c_flap(params: CoreParams, theta_rad: float, rate_radps: float) -> tuple[fl
     inp.valid = True
     inp.accQ16 = [1, 2, 65536]
     # just inside the clip limit: a gyro.y at it after the impact aborts (tests/core/test_core_faults.py)
-    gyro_clip_q16 = 2000 * 65536 - 1
+    gyro_clip_q16 = 2000 * 65536 * 97 // 100 - 1  # the clip level: 97 % of full scale
     inp.gyroQ16 = [0, min(max(round(-math.degrees(rate_radps) * 65536), -gyro_clip_q16), gyro_clip_q16), 0]
     inp.tick = 1
     out = ffi.new("ffOutput_t *")

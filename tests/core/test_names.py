@@ -39,7 +39,15 @@ def test_that_error_names_are_the_params_fields_they_refuse(ff):
     errs = [_name(ffi, lib.ffErrorName, i) for i in range(2, lib.FF_ERR_COUNT)]
     assert errs == [f.name for f in dataclasses.fields(CoreParams)]
     assert [f for f, _ in ffi.typeof("ffParams_t").fields] == errs
-    assert {p.field for p in names.APP_PARAMS if p.field} == set(errs)
+    # every field is a flipflap param but the sensor, which the app reads from the firmware's sensor type
+    assert {p.field for p in names.APP_PARAMS if p.field} == set(errs) - {"sensor"}
+
+
+def test_that_sensors_match_the_c_enum(ff):
+    _, lib = ff
+    assert names.SENSORS.index("mpu9250") == lib.FF_SENSOR_MPU9250 == 0
+    assert names.SENSORS.index("bmi088") == lib.FF_SENSOR_BMI088
+    assert len(names.SENSORS) == lib.FF_SENSOR_COUNT
 
 
 def test_that_out_of_range_enums_have_a_placeholder_name(ff):

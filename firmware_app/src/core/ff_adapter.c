@@ -96,7 +96,7 @@ void ffAdapterParamsDefault(ffParams_t *params)
    * 0.412 N weight, -0.58 m/s^2, 0.29 m lost in the first second. */
   params->approachThrust_N = 0.476f;
   params->approachDuration_s = 4.0f;
-  params->impactAcc_g = 0.6f;  /* see ff_core.c: 4.1x above real flights, below the softest hit */
+  /* impactAcc_g: ffAdapterParamsSetSensor, per sensor */
   params->armDelay_s = 0.5f;
   params->kp = 0.1f;
   params->kd = 1.5f;
@@ -120,6 +120,30 @@ void ffAdapterParamsDefault(ffParams_t *params)
   params->clipTime_s = 0.2f;
   /* The arming bound the flap used before it had its own: 20 deg/s. */
   params->flapArmRate_dps = 20.0f;
+  ffAdapterParamsSetSensor(params, (uint8_t)FF_SENSOR_MPU9250);
+}
+
+void ffAdapterParamsSetSensor(ffParams_t *params, uint8_t sensor)
+{
+  if (params == NULL) {
+    return;
+  }
+  params->sensor = sensor;
+  /* docs/detector.md derives each from its sensor's filtered contact and
+   * flight figures. */
+  if (sensor == (uint8_t)FF_SENSOR_BMI088) {
+    params->impactAcc_g = 0.6f;
+  } else if (sensor == (uint8_t)FF_SENSOR_MPU9250) {
+    params->impactAcc_g = 0.6f;
+  }
+}
+
+/* range x FF_ADAPTER_CLIP_PERCENT / 100 in Q16.16, rounded down, for a
+ * range >= 0: split at 100 so every product fits 32 bits (no 64-bit
+ * division helper). */
+static int32_t ffClipLevel(int32_t rangeQ16)
+{
+  return (rangeQ16 / 100) * FF_ADAPTER_CLIP_PERCENT + ((rangeQ16 % 100) * FF_ADAPTER_CLIP_PERCENT) / 100;
 }
 
 int ffAdapterConfigFromParams(const ffParams_t *params, ffConfig_t *config)
@@ -190,6 +214,16 @@ int ffAdapterConfigFromParams(const ffParams_t *params, ffConfig_t *config)
   c.stuckTicks = ffTicksFromSeconds(p->stuckTime_s);
   c.clipTicks = ffTicksFromSeconds(p->clipTime_s);
   c.flapArmRateQ16 = ffParamQ16(p->flapArmRate_dps);
+  if (p->sensor == (uint8_t)FF_SENSOR_MPU9250) {
+    c.accRangeQ16 = FF_ACC_RANGE_MPU9250_Q16;
+  } else if (p->sensor == (uint8_t)FF_SENSOR_BMI088) {
+    c.accRangeQ16 = FF_ACC_RANGE_BMI088_Q16;
+  } else {
+    return FF_ERR_SENSOR;
+  }
+  c.accClipQ16 = ffClipLevel(c.accRangeQ16);
+  c.gyroRangeQ16 = FF_GYRO_RANGE_Q16;
+  c.gyroClipQ16 = ffClipLevel(c.gyroRangeQ16);
   int err = ffCoreConfigCheck(&c);
   if (err == FF_OK) {
     *config = c;
@@ -235,8 +269,8 @@ bool ffAdapterSampleFromSi(const float acc_g[3], const float gyro_dps[3],
     return false;
   }
   for (int i = 0; i < 3; i++) {
-    in->accQ16[i] = ffRoundSat(ffClampF(acc_g[i], 16.0f), 65536.0f);
-    in->gyroQ16[i] = ffRoundSat(ffClampF(gyro_dps[i], 2000.0f), 65536.0f);
+    in->accQ16[i] = ffRoundSat(ffClampF(acc_g[i], (float)(FF_ACC_RANGE_MAX_Q16 / FF_Q16_ONE)), 65536.0f);
+    in->gyroQ16[i] = ffRoundSat(ffClampF(gyro_dps[i], (float)(FF_GYRO_RANGE_Q16 / FF_Q16_ONE)), 65536.0f);
   }
   in->rollQ16 = ffRoundSat(roll_deg, 65536.0f);
   in->pitchQ16 = ffRoundSat(pitch_deg, 65536.0f);

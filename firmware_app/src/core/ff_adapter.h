@@ -36,10 +36,32 @@ typedef struct {
   float stuckTime_s;         /* a sensor unchanged this long is a fault [s] */
   float clipTime_s;          /* a sensor pinned at its clip limit this long is a fault [s] */
   float flapArmRate_dps;     /* flip-up rate |d(theta)/dt| that arms the flap [deg/s] */
+  uint8_t sensor;            /* ffSensor_t: the IMU the firmware drives; sets the clip limits */
 } ffParams_t;
 
-/** The paper's defaults (kp = 0.1, kd = 1.5, approach 30 deg, level: 0.476 N). */
+/** The paper's defaults (kp = 0.1, kd = 1.5, approach 30 deg, level: 0.476 N), MPU-9250. */
 void ffAdapterParamsDefault(ffParams_t *params);
+
+/**
+ * Select the IMU (ffSensor_t, from the firmware's sensor type at run time)
+ * and that sensor's detector default (impactAcc_g; docs/detector.md). An
+ * unknown sensor is stored as given: ffAdapterConfigFromParams refuses it
+ * (FF_ERR_SENSOR).
+ */
+void ffAdapterParamsSetSensor(ffParams_t *params, uint8_t sensor);
+
+/**
+ * The percentage of a sensor's full scale at and above which a reading
+ * counts as clipped. A saturated sensor reads less than full scale after the
+ * firmware's scaling: the MPU-9250's acc 15.9995 g / accScale
+ * (sensors_mpu9250_lps25h.c:340-342, mpu6500.h:428; accScale is the measured
+ * 1 g at rest, sensors_mpu9250_lps25h.c:607-612, within the datasheet's
+ * +-3 % sensitivity tolerance), its gyro (32767 - bias) x 4000 / 65536 deg/s
+ * (sensors_mpu9250_lps25h.c:334-336, mpu6500.h:423); the BMI088 alike
+ * (sensors_bmi088_bmp3xx.c:326-339, 688). 97 % covers accScale up to 1.03 and
+ * a gyro bias up to 60 deg/s.
+ */
+#define FF_ADAPTER_CLIP_PERCENT 97
 
 /**
  * Range-check params and convert them to the core's fixed-point config.
@@ -69,7 +91,8 @@ uint16_t ffAdapterThrustCommandFromN(float total_N);
 
 /**
  * Convert one firmware sample to the core's input. acc [g], gyro [deg/s],
- * roll/pitch [deg]. Values beyond the IMU clip limits saturate at them;
+ * roll/pitch [deg]. acc saturates at the widest sensor range (24 g), gyro
+ * at 2000 deg/s (the core then saturates at the configured sensor's range);
  * returns false (and writes a sample the core aborts on) when any value is
  * NaN or infinite. The step's elapsed time is set to the nominal 10 ms
  * (FF_TICK_US); a caller with a clock (the firmware) overwrites in->dtUs.

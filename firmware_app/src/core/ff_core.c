@@ -9,9 +9,9 @@
  * specific force along body -x (the leg line), smoothed by the IMU's 41 Hz
  * and the firmware's 30 Hz low-passes. A thrust burst acts along body z and
  * does not count; neither does speeding up. Any acc channel at its clip
- * limit is itself an impact: ordinary flight never saturates a 16 g
- * accelerometer. The default 0.6 g sits 4.1x above the largest deceleration
- * of the real flight logs (0.146 g, log00; tests/core/test_detector_real.py).
+ * level is itself an impact: ordinary flight never saturates a 16 g
+ * accelerometer. The threshold, its margins and the evidence are in
+ * docs/detector.md (the logs: tests/core/test_detector_real.py).
  * The softest contact tested (0.5 m/s over 20 ms, through the IMU model of
  * tests/core/imu_contacts.py) shows at least 0.763 g by the tick after it
  * starts at 30 deg approach pitch (1.27x the threshold; minimum over 20
@@ -133,6 +133,12 @@ int ffCoreConfigCheck(const ffConfig_t *config)
   if (!ffInRange(c->flapArmRateQ16, FF_CFG_FLAP_ARM_RATE_MIN_Q16, FF_CFG_FLAP_ARM_RATE_MAX_Q16)) {
     return FF_ERR_FLAP_ARM_RATE;
   }
+  if (!ffInRange(c->accRangeQ16, FF_CFG_ACC_RANGE_MIN_Q16, FF_CFG_ACC_RANGE_MAX_Q16) ||
+      !ffInRange(c->accClipQ16, c->accRangeQ16 / 2, c->accRangeQ16) ||
+      !ffInRange(c->gyroRangeQ16, FF_CFG_GYRO_RANGE_MIN_Q16, FF_CFG_GYRO_RANGE_MAX_Q16) ||
+      !ffInRange(c->gyroClipQ16, c->gyroRangeQ16 / 2, c->gyroRangeQ16)) {
+    return FF_ERR_SENSOR;
+  }
   return FF_OK;
 }
 
@@ -154,7 +160,6 @@ int ffCoreInit(ffCore_t *core, const ffConfig_t *config)
   k->flapThrustMax = c->flapThrustMax;
   k->setpointPitchQ16 = -c->approachPitchQ16;
   k->approachUs = ffTicksToUs(c->approachTicks);
-  k->armUs = ffTicksToUs(c->armTicks);
   k->impactAccQ16 = c->impactAccQ16;
   k->kpQ16 = c->kpQ16;
   k->kdQ16 = c->kdQ16;
@@ -178,6 +183,10 @@ int ffCoreInit(ffCore_t *core, const ffConfig_t *config)
   k->flapTimeoutUs = ffTicksToUs(c->flapTimeoutTicks);
   k->stuckTicks = c->stuckTicks;
   k->clipTicks = c->clipTicks;
+  k->accRangeQ16 = c->accRangeQ16;
+  k->accClipQ16 = c->accClipQ16;
+  k->gyroRangeQ16 = c->gyroRangeQ16;
+  k->gyroClipQ16 = c->gyroClipQ16;
   k->magic = FF_CORE_MAGIC;
   return FF_OK;
 }
@@ -210,6 +219,10 @@ void ffCoreReset(ffCore_t *core)
   s->haveTick = false;
   s->impact = false;
   s->flapArmed = false;
+  s->watchPeakQ16 = 0;
+  s->watchSeen = false;
+  s->watchClip = false;
+  s->watchCut = false;
 }
 
 /* n + 1 for tick counters; stays at UINT32_MAX instead of wrapping to 0. */
@@ -274,6 +287,41 @@ static void ffOutputOff(ffOutput_t *out)
   out->flapThrust = 0u;
 }
 
+/* Saturate a sample's acc at the sensor's range into acc[]; true when a
+ * channel sits at or above the clip level. */
+static bool ffAccClamp(const ffCoeffs_t *k, const int32_t in[3], int32_t acc[3])
+{
+  bool clipped = false;
+  for (int i = 0; i < 3; i++) {
+    acc[i] = ffQ16Clamp(in[i], -k->accRangeQ16, k->accRangeQ16);
+    clipped = clipped || ffQ16AbsSat(acc[i]) >= k->accClipQ16;
+  }
+  return clipped;
+}
+
+bool ffCoreWatch(ffCore_t *core, const ffInput_t *in)
+{
+  if (core == NULL || in == NULL || core->coeffs.magic != FF_CORE_MAGIC) {
+    return true;
+  }
+  const ffCoeffs_t *k = &core->coeffs;
+  ffState_t *s = &core->state;
+  if (!in->valid || s->phase != (uint8_t)FF_PHASE_APPROACH) {
+    return s->watchCut;
+  }
+  int32_t acc[3];  /* Q16.16 g, within +-accRange */
+  bool clipped = ffAccClamp(k, in->accQ16, acc);
+  /* |mean|, |acc.x| <= 24 g: the difference fits. */
+  int32_t detectQ16 = s->accMeanXQ16 - acc[0];  /* Q16.16 g, deceleration along body x */
+  if (!s->watchSeen || detectQ16 > s->watchPeakQ16) {
+    s->watchPeakQ16 = detectQ16;
+  }
+  s->watchSeen = true;
+  s->watchClip = s->watchClip || clipped;
+  s->watchCut = s->watchCut || clipped || detectQ16 > k->impactAccQ16;
+  return s->watchCut;
+}
+
 void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
 {
   if (out == NULL) {
@@ -295,19 +343,17 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
   const ffCoeffs_t *k = &core->coeffs;
   ffState_t *s = &core->state;
 
-  /* Never trust the sample: clamp the IMU to its clip limits, reject attitude
-   * outside +-180 deg. */
-  int32_t acc[3];   /* Q16.16 g, clamped to +-16 g */
-  int32_t gyro[3];  /* Q16.16 deg/s, clamped to +-2000 deg/s */
-  bool accClipped = false;
+  /* Never trust the sample: saturate the IMU at the sensor's range, reject
+   * attitude outside +-180 deg. */
+  int32_t acc[3];   /* Q16.16 g, within +-accRange */
+  int32_t gyro[3];  /* Q16.16 deg/s, within +-gyroRange */
+  bool accClipped = ffAccClamp(k, in->accQ16, acc);
   bool gyroClipped = false;
   for (int i = 0; i < 3; i++) {
-    acc[i] = ffQ16Clamp(in->accQ16[i], -FF_ACC_CLIP_Q16, FF_ACC_CLIP_Q16);
-    gyro[i] = ffQ16Clamp(in->gyroQ16[i], -FF_GYRO_CLIP_Q16, FF_GYRO_CLIP_Q16);
-    accClipped = accClipped || ffQ16AbsSat(acc[i]) == FF_ACC_CLIP_Q16;
-    gyroClipped = gyroClipped || ffQ16AbsSat(gyro[i]) == FF_GYRO_CLIP_Q16;
+    gyro[i] = ffQ16Clamp(in->gyroQ16[i], -k->gyroRangeQ16, k->gyroRangeQ16);
+    gyroClipped = gyroClipped || ffQ16AbsSat(gyro[i]) >= k->gyroClipQ16;
   }
-  bool gyroYClipped = ffQ16AbsSat(gyro[1]) == FF_GYRO_CLIP_Q16;
+  bool gyroYClipped = ffQ16AbsSat(gyro[1]) >= k->gyroClipQ16;
   uint32_t dtUs = in->dtUs;  /* us, saturated: never trust the caller's clock */
   if (dtUs == 0u) {
     dtUs = FF_TICK_US;  /* a caller without a clock (zeroed field): nominal */
@@ -345,6 +391,14 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
   /* |acc.x|, |mean| <= 16 g, so the deviation fits and stays within 32 g. */
   int32_t devXQ16 = acc[0] - s->accMeanXQ16;  /* Q16.16 g, acc.x - its running mean */
   int32_t detectQ16 = -devXQ16;                /* Q16.16 g, deceleration along body x */
+  if (s->watchSeen && s->watchPeakQ16 > detectQ16) {
+    detectQ16 = s->watchPeakQ16;  /* max-held over the watched 1 kHz samples */
+  }
+  bool hit = detectQ16 > k->impactAccQ16 || accClipped || s->watchClip;
+  s->watchPeakQ16 = 0;
+  s->watchSeen = false;
+  s->watchClip = false;
+  s->watchCut = false;
   /* theta = 90 deg + pitch - legAngle and d(pitch)/dt = -gyro.y (gyro.y > 0
    * is nose-down), so d(theta)/dt = -gyro.y, in rad/s. */
   int32_t rateQ16 = ffQMulShiftRoundSat(gyro[1], -FF_DEG2RAD_Q32, 32u);  /* Q16.16 rad/s */
@@ -387,7 +441,10 @@ void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
       }
       break;
     case FF_PHASE_APPROACH:
-      if (s->phaseUs >= k->armUs && (detectQ16 > k->impactAccQ16 || accClipped)) {
+      /* No arm delay on the detector: a hit right after START is a real
+       * wall (docs/detector.md), and ignoring it let the running mean
+       * adapt to the vehicle pressing on the wall (issue 20). */
+      if (hit) {
         ffEnter(s, FF_PHASE_IMPACT);
         s->impactTick = in->tick;
         s->impact = true;

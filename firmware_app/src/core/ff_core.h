@@ -102,13 +102,14 @@ typedef enum {
   FF_ERR_STUCK_TIME,
   FF_ERR_CLIP_TIME,
   FF_ERR_FLAP_ARM_RATE,
+  FF_ERR_SENSOR,  /* ffParams_t.sensor unknown, or a config's range/clip pair */
   FF_ERR_COUNT
 } ffError_t;
 
-/** One 100 Hz sample, already converted to fixed point by the adapter. */
+/** One sample (100 Hz for ffCoreStep, 1 kHz for ffCoreWatch), already converted to fixed point by the adapter. */
 typedef struct {
-  int32_t accQ16[3];   /* Q16.16 g, body x/y/z, clipped at +-16 g by the IMU */
-  int32_t gyroQ16[3];  /* Q16.16 deg/s, body x/y/z, clipped at +-2000 deg/s */
+  int32_t accQ16[3];   /* Q16.16 g, body x/y/z, saturated at the sensor's range (16 or 24 g) */
+  int32_t gyroQ16[3];  /* Q16.16 deg/s, body x/y/z, saturated at +-2000 deg/s */
   int32_t rollQ16;     /* Q16.16 deg, estimator roll */
   int32_t pitchQ16;    /* Q16.16 deg, estimator pitch, legacy frame (nose up > 0) */
   uint32_t tick;       /* 100 Hz sample counter; must advance by exactly 1 per step (mod 2^32) */
@@ -128,7 +129,8 @@ typedef struct {
   uint16_t motorRatio[4];     /* UQ0.16 of full motor thrust (65535 = full), M1..M4; mode MOTORS */
   uint16_t flapThrust;        /* UQ0.16 of full thrust commanded to the rear pair (log) */
   uint32_t impactTick;        /* tick at which the impact was detected, 0 if none yet */
-  int32_t detectQ16;          /* Q16.16 g, impact detector signal: deceleration along body x */
+  int32_t detectQ16;          /* Q16.16 g, impact detector signal: deceleration along body x,
+                                 max-held over the watched 1 kHz samples since the previous tick */
   int32_t thetaQ16;           /* Q16.16 rad, tracked paper angle theta */
   int32_t thetaRateQ16;       /* Q16.16 rad/s, d(theta)/dt (= -gyro.y in rad/s) */
   int32_t pitchQ16;           /* Q16.16 deg, tracked pitch, legacy frame, not folded at 90 */
@@ -168,14 +170,18 @@ void ffCoreReset(ffCore_t *core);
  * (saturated) to the phase's clock, and a duration of N ticks in the config
  * is N x 10 ms of it (at exactly 100 Hz, N steps).
  *  - START is taken in idle only, with a valid sample; the START step starts
- *    the approach clock at 0. The detector is armed once armTicks have passed;
- *    approachTicks without an impact aborts (approach_timeout).
+ *    the approach clock at 0. The detector is armed from the START on: a
+ *    detection or a clip inside armTicks is the impact like any other
+ *    (docs/detector.md: a hit that early is a real wall at a perchable
+ *    speed); approachTicks without an impact aborts (approach_timeout).
  *  - Detector (wall hits, not any jolt): the deceleration along body x, i.e.
  *    the running mean of acc.x (0.32 s time constant, runs in idle and
  *    approach, freezes at the impact) minus acc.x, above impactAccQ16 -> impact
- *    on that very sample; so is any acc channel at its clip limit (only a
+ *    on that very sample; so is any acc channel at its clip level (only a
  *    hard hit saturates the accelerometer). Thrust along body z, up or down,
- *    does not count.
+ *    does not count. With the cut watch (ffCoreWatch) on the 1 kHz samples,
+ *    the statistic is the largest of the watched samples and this one, and a
+ *    watched clip counts: the step confirms what the watch cut.
  *  - impact lasts exactly one tick, then flip; both with motors off. Pitch is
  *    tracked from the impact on by integrating -gyro.y x dtUs from the
  *    previous tick's estimator pitch (valid past 90 deg); theta = 90 + pitch -
@@ -199,10 +205,24 @@ void ffCoreReset(ffCore_t *core);
  *    FF_CMD_STOP -> stop. In idle these are counted but change nothing.
  *  - perched and abort are terminal: START and STOP are ignored until
  *    ffCoreReset.
- *  - acc/gyro beyond the clip limits are clamped to them (a caller may bypass
- *    the adapter).
+ *  - acc/gyro beyond the sensor's range are saturated to it (a caller may
+ *    bypass the adapter); a channel at or above its clip level (config
+ *    accClipQ16/gyroClipQ16, below the range) counts as clipped.
  */
 void ffCoreStep(ffCore_t *core, const ffInput_t *in, ffOutput_t *out);
+
+/**
+ * The cut watch: the detector on one 1 kHz sample, between the 100 Hz steps
+ * (in->tick and in->cmd are not used). Returns true when the motors must be
+ * cut now: the approach saw the impact (the deceleration above impactAccQ16,
+ * or an acc channel at its clip level) on this or an earlier sample since the
+ * previous ffCoreStep, which then confirms it (impact, motors off). Also true
+ * for a NULL or unusable core (ffCoreStep keeps those off too). Invalid
+ * samples are skipped (the step judges its own sample). Holds the largest
+ * statistic for the next step (ffOutput_t.detectQ16). Off the approach it
+ * returns false: the step's output governs.
+ */
+bool ffCoreWatch(ffCore_t *core, const ffInput_t *in);
 
 /** Short, static, NUL-terminated names (for consoles and logs). */
 const char *ffPhaseName(int phase);

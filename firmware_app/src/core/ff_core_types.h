@@ -17,9 +17,24 @@
 /** One unit in Q16.16. */
 #define FF_Q16_ONE 65536
 
-/* IMU clip limits of the CF2.0's MPU-9250 as configured by the firmware. */
-#define FF_ACC_CLIP_Q16 (16 * FF_Q16_ONE)      /* Q16.16 g, +-16 g */
-#define FF_GYRO_CLIP_Q16 (2000 * FF_Q16_ONE)   /* Q16.16 deg/s, +-2000 deg/s */
+/*
+ * The IMU, from the firmware's sensor type at run time (ffParams_t.sensor):
+ * the same cf2 image drives the CF2.0's MPU-9250 or the CF2.1's BMI088
+ * (platform_cf2.c, sensors.c). Full scales as the firmware configures them:
+ * MPU-9250 acc +-16 g, gyro +-2000 deg/s (sensors_mpu9250_lps25h.c:63,66);
+ * BMI088 acc +-24 g, gyro +-2000 deg/s (sensors_bmi088_bmp3xx.c:68-73).
+ */
+typedef enum {
+  FF_SENSOR_MPU9250 = 0,  /* Crazyflie 2.0 (default) */
+  FF_SENSOR_BMI088 = 1,   /* Crazyflie 2.1 */
+  FF_SENSOR_COUNT = 2
+} ffSensor_t;
+#define FF_ACC_RANGE_MPU9250_Q16 (16 * FF_Q16_ONE)  /* Q16.16 g */
+#define FF_ACC_RANGE_BMI088_Q16 (24 * FF_Q16_ONE)   /* Q16.16 g */
+#define FF_GYRO_RANGE_Q16 (2000 * FF_Q16_ONE)       /* Q16.16 deg/s, both sensors */
+/* The widest full scale of any sensor: the adapter saturates samples here,
+ * the core then at the configured sensor's range. */
+#define FF_ACC_RANGE_MAX_Q16 FF_ACC_RANGE_BMI088_Q16  /* Q16.16 g */
 #define FF_ATTITUDE_MAX_Q16 (180 * FF_Q16_ONE) /* Q16.16 deg, |roll|,|pitch| beyond -> invalid */
 /* Perched needs | |acc| - 1 g | below this: held on the foot, not falling. */
 #define FF_PERCH_ACC_TOL_Q16 (FF_Q16_ONE / 2)  /* Q16.16 g */
@@ -54,6 +69,13 @@
  * the gyro clips at 2000 deg/s. */
 #define FF_CFG_FLAP_ARM_RATE_MIN_Q16 (5 * FF_Q16_ONE)   /* Q16.16 deg/s */
 #define FF_CFG_FLAP_ARM_RATE_MAX_Q16 (500 * FF_Q16_ONE) /* Q16.16 deg/s */
+/* A sensor's full scale (range) and the level at which a reading counts as
+ * clipped (clip): the clip sits below the range because a saturated sensor
+ * reads less than full scale after the firmware's scaling (ff_adapter.c). */
+#define FF_CFG_ACC_RANGE_MIN_Q16 (2 * FF_Q16_ONE)       /* Q16.16 g */
+#define FF_CFG_ACC_RANGE_MAX_Q16 FF_ACC_RANGE_MAX_Q16   /* Q16.16 g */
+#define FF_CFG_GYRO_RANGE_MIN_Q16 (125 * FF_Q16_ONE)    /* Q16.16 deg/s */
+#define FF_CFG_GYRO_RANGE_MAX_Q16 FF_GYRO_RANGE_Q16     /* Q16.16 deg/s */
 
 /* Real elapsed time per step (ffInput_t.dtUs): nominal 10 ms; anything
  * outside [2, 50] ms is saturated to it (a caller's clock cannot stretch one
@@ -84,6 +106,10 @@ typedef struct {
   uint32_t flapTimeoutTicks;  /* ticks, longest flap phase, >= 1 */
   uint32_t stuckTicks;        /* samples with any one IMU channel unchanged -> fault, >= 1 */
   uint32_t clipTicks;         /* ticks with an IMU channel at its clip limit -> fault, >= 1 */
+  int32_t accRangeQ16;        /* Q16.16 g, the accelerometer's full scale: samples saturate here */
+  int32_t accClipQ16;         /* Q16.16 g, |acc| at or above this counts as clipped, in [range/2, range] */
+  int32_t gyroRangeQ16;       /* Q16.16 deg/s, the gyro's full scale */
+  int32_t gyroClipQ16;        /* Q16.16 deg/s, |gyro| at or above this counts as clipped, in [range/2, range] */
 } ffConfig_t;
 
 /** Coefficients derived once by ffCoreInit; constant while stepping. */
@@ -94,7 +120,6 @@ typedef struct {
   uint16_t flapThrustMax;     /* UQ0.16 */
   int32_t setpointPitchQ16;   /* Q16.16 deg, setpoint frame: -approachPitch */
   uint32_t approachUs;        /* us */
-  uint32_t armUs;             /* us */
   int32_t impactAccQ16;       /* Q16.16 g */
   int32_t kpQ16;              /* Q16.16 N/rad */
   int32_t kdQ16;              /* Q16.16 N s/rad */
@@ -109,6 +134,10 @@ typedef struct {
   uint32_t flapTimeoutUs;     /* us */
   uint32_t stuckTicks;        /* samples */
   uint32_t clipTicks;         /* samples */
+  int32_t accRangeQ16;        /* Q16.16 g */
+  int32_t accClipQ16;         /* Q16.16 g */
+  int32_t gyroRangeQ16;       /* Q16.16 deg/s */
+  int32_t gyroClipQ16;        /* Q16.16 deg/s */
 } ffCoeffs_t;
 
 /** Everything that changes while stepping (kept <= 128 bytes). */
@@ -131,6 +160,11 @@ typedef struct {
   bool haveTick;              /* lastTick holds a tick */
   bool impact;                /* the impact happened: pitch is gyro-tracked */
   bool flapArmed;             /* flip-up seen (theta rate < -flapArmRate) */
+  /* The cut watch (ffCoreWatch) since the previous tick: */
+  int32_t watchPeakQ16;       /* Q16.16 g, largest detector statistic of the watched samples */
+  bool watchSeen;             /* watchPeakQ16 holds a sample */
+  bool watchClip;             /* a watched sample had an acc channel at its clip level */
+  bool watchCut;              /* the watch detected the impact in the approach: motors cut */
 } ffState_t;
 
 _Static_assert(sizeof(ffState_t) <= 128, "ffState_t must stay within 128 bytes");

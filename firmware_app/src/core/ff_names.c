@@ -29,6 +29,7 @@ const char *ffErrorName(int error)
     "pdFullScale_N", "flapThrustMax", "thetaRef_deg", "legAngle_deg",
     "perchRate_dps", "perchBand_deg", "perchHold_s", "flipTimeout_s",
     "flapTimeout_s", "stuckTime_s", "clipTime_s", "flapArmRate_dps",
+    "sensor",
   };
   return (error >= 0 && error < FF_ERR_COUNT) ? names[error] : "?";
 }
