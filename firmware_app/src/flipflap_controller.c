@@ -242,6 +242,16 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
     stopLatched = true;
   }
 
+  // The cut watch: the detector on every 1 kHz sample cuts the motors on the
+  // sample that shows the hit; the core confirms it at its next tick.
+  bool watchCut = false;
+  if (active) {
+    ffInput_t watchIn;
+    (void)ffAdapterSampleFromSi(sensors->acc.axis, sensors->gyro.axis, state->attitude.roll,
+                                state->attitude.pitch, 0u, FF_CMD_NONE, &watchIn);
+    watchCut = ffCoreWatch(&core, &watchIn);
+  }
+
   if (RATE_DO_EXECUTE(RATE_100_HZ, stabilizerStep)) {
     flipflapControllerTick(sensors, state, stabilizerStep);
   }
@@ -257,7 +267,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
 
   float forces[STABILIZER_NR_OF_MOTORS];
   flipflapDrive_t drive = flipflapMotorsFromOutput(&held, forces);
-  if (refused || stopLatched) {
+  if (refused || stopLatched || watchCut) {
     drive = FLIPFLAP_DRIVE_OFF;
   }
   switch (drive) {

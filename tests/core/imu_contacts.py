@@ -33,20 +33,22 @@ def _hardware_lowpass(x: np.ndarray, cutoff_hz: float) -> np.ndarray:
     return y
 
 
-def firmware_acc(acc_true_fine: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-    """(n * FINE, 3) true specific force [g] -> the core's 100 Hz samples (n / 10, 3) [g]."""
+def firmware_acc(acc_true_fine: np.ndarray, rng: np.random.Generator | None, decim: int = DECIM) -> np.ndarray:
+    """(n * FINE, 3) true specific force [g] -> every decim-th firmware sample: the core's 100 Hz
+    samples (n / 10, 3) [g] by default, the watch's 1 kHz stream with decim 1."""
     hw = _hardware_lowpass(acc_true_fine, IMU.acc_hw_hz)[FINE - 1::FINE]
     if rng is not None:
         hw = hw + rng.normal(0.0, IMU.noise_sigma()[0], hw.shape)
     lsb = IMU.acc_lsb_g
     raw = np.clip(np.round(hw / lsb), -32768, 32767) * lsb  # 16-bit register: +16 g is 32767 LSB
     fw = np.column_stack([lpf2p_reference(raw[:, k], RAW_HZ, IMU.acc_fw_hz) for k in range(3)])
-    return fw[DECIM - 1::DECIM]
+    return fw[decim - 1::decim]
 
 
 def contact(v0_mps: float, contact_s: float, offset_ms: float, seed: int | None = 0,
-            n_samples: int = 1200, pitch_deg: float = APPROACH_PITCH_DEG) -> tuple[np.ndarray, int]:
-    """(acc at 100 Hz, index of the first 100 Hz sample whose 10 ms window holds the contact).
+            n_samples: int = 1200, pitch_deg: float = APPROACH_PITCH_DEG, decim: int = DECIM) -> tuple[np.ndarray, int]:
+    """(acc at 100 Hz, index of the first 100 Hz sample whose 10 ms window holds the contact); with
+    decim 1: (acc at 1 kHz, index of the 1 kHz sample whose millisecond holds the contact's start).
 
     At approach pitch `pitch_deg` nose-down the leg line meets the wall at 90 - pitch_deg: the
     contact removes v0 cos(pitch) along it, and holding the height takes acc.z = 1 / cos(pitch).
@@ -61,15 +63,18 @@ def contact(v0_mps: float, contact_s: float, offset_ms: float, seed: int | None 
     acc[i0:i0 + n, 0] -= peak_g * np.sin(math.pi * t / contact_s)
     rng = None if seed is None else np.random.default_rng(seed)
     # 100 Hz sample k is 1 kHz sample 10 k + 9: it closes the window of samples 10 k .. 10 k + 9
+    if decim == 1:
+        return firmware_acc(acc, rng, 1), CONTACT_AT_SAMPLE + int(offset_ms)
     return firmware_acc(acc, rng), CONTACT_AT_SAMPLE // DECIM
 
 
-def firmware_gyro_still(n_ticks: int, seed: int | None = 0) -> np.ndarray:
+def firmware_gyro_still(n_ticks: int, seed: int | None = 0, decim: int = DECIM) -> np.ndarray:
     """A gyro at rest through the same chain (white noise at the datasheet density behind the 98 Hz
-    filter, 16-bit register, the firmware's 80 Hz filter), so no channel repeats."""
+    filter, 16-bit register, the firmware's 80 Hz filter), so no channel repeats; every decim-th
+    sample of n_ticks * decim."""
     rng = np.random.default_rng(seed)
-    n = n_ticks * DECIM
+    n = n_ticks * decim
     lsb = IMU.gyro_lsb_dps
     raw = np.round(rng.normal(0.0, IMU.noise_sigma()[1], (n, 3)) / lsb) * lsb
     fw = np.column_stack([lpf2p_reference(raw[:, k], RAW_HZ, IMU.gyro_fw_hz) for k in range(3)])
-    return fw[DECIM - 1::DECIM]
+    return fw[decim - 1::decim]
