@@ -1,7 +1,8 @@
 /**
  * The closed loop in C (sim_harness/trial/loop.py drives it and documents it): the multilink plant
  * integrated with fine/coarse substeps, the IMU at 1 kHz, the estimator at 250 Hz, the C core at
- * 100 Hz through ffAdapterSampleFromSi, its command held for the 10 ms tick, first-order motors.
+ * 100 Hz through ffAdapterSampleFromSi, its command held for the 10 ms tick (cut at once by the
+ * cut watch on the 1 kHz samples when cfg->cutWatch), first-order motors.
  */
 #ifndef FFSIM_LOOP_H
 #define FFSIM_LOOP_H
@@ -49,6 +50,7 @@ typedef struct {
   double dragC_kgpm;            /* approach air drag along the flight: F = -c (v.d)|v.d| [kg/m] */
   double flightDir[2];          /* unit flight direction d, world X/Z */
   double energyTol_J;           /* mechanical energy above start + input work by this -> diverged */
+  int cutWatch;                 /* 1: the cut watch (ffCoreWatch) on every 1 kHz IMU sample cuts the motors */
 } ffsimLoopConfig_t;
 
 typedef struct {
@@ -80,6 +82,7 @@ typedef struct {
   double startZ_m;        /* body CoM height at the start [m] */
   double catchQ[3], catchV[2]; /* X, Z, pitch and CoM velocity just before the first catch */
   double prevQ[3], prevV[2];
+  double cutT_s;          /* when the cut watch cut the motors [s], -1 if it did not */
 } ffsimLoop_t;
 
 /**
@@ -105,6 +108,12 @@ double ffsimMotorPower(const ffsimLoopConfig_t *cfg, double thrust_N);
 int ffsimCoreTick(ffCore_t *core, const ffsimImu_t *imu, uint32_t tick, double t_s, double motorCmd[4],
                   double *holdCmd, double *approachRatio, double *c);
 
+/**
+ * The cut watch on the IMU's latest 1 kHz sample (the firmware's controller hook): when it answers
+ * cut, every motor command goes to 0 at once (the approach's attitude loop included). Returns 1 then.
+ */
+int ffsimCoreWatch(ffCore_t *core, const ffsimImu_t *imu, double motorCmd[4], double *holdCmd);
+
 /** The closed loop on the paper's simplified plant (csrc/simplified.c), vertical wall. */
 typedef struct {
   ffsimImu_t imu;
@@ -121,6 +130,7 @@ typedef struct {
   uint32_t tick;
   int inContact, detached, landed, impactSeen, diverged, upper;
   double detachT_s, landT_s, landRate_radps;
+  double cutT_s;          /* when the cut watch cut the motors [s], -1 if it did not */
 } ffsimSimpLoop_t;
 
 int ffsimSimplifiedLoopRun(ffsimSimpLoop_t *sim, const ffsimLoopConfig_t *cfg, const ffsimImuConfig_t *imuCfg,

@@ -46,6 +46,7 @@ void ffsimLoopInit(ffsimLoop_t *sim, const double *p, const double q[FFSIM_NQ], 
   sim->firstRelease_s = -1.0;
   sim->divergeT_s = -1.0;
   sim->tCaught_s = -1.0;
+  sim->cutT_s = -1.0;
   ffsimImuInit(&sim->imu, imuCfg, seed, q[2]);
   sim->energy0_J = ffsimEnergy(p, &sim->plant);
 }
@@ -292,6 +293,24 @@ int ffsimCoreTick(ffCore_t *core, const ffsimImu_t *imu, uint32_t tick, double t
   return out.impactTick != 0u;
 }
 
+int ffsimCoreWatch(ffCore_t *core, const ffsimImu_t *imu, double motorCmd[4], double *holdCmd) {
+  float acc[3], gyro[3];
+  for (int i = 0; i < 3; i++) {
+    acc[i] = (float)imu->acc_g[i];
+    gyro[i] = (float)imu->gyro_dps[i];
+  }
+  ffInput_t in;
+  (void)ffAdapterSampleFromSi(acc, gyro, 0.0f, (float)imu->estPitchOut_deg, 0u, (uint8_t)FF_CMD_NONE, &in);
+  if (!ffCoreWatch(core, &in)) {
+    return 0;
+  }
+  *holdCmd = 0.0;
+  for (int i = 0; i < 4; i++) {
+    motorCmd[i] = 0.0;
+  }
+  return 1;
+}
+
 int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg, const ffsimImuConfig_t *imuCfg,
                  ffCore_t *core, int nTicks, double *rec, double *coreRec) {
   for (int k = 0; k < nTicks; k++) {
@@ -311,6 +330,12 @@ int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg
     sim->tick++;
     for (int ms = 0; ms < 10; ms++) {
       int bad = plantMillisecond(sim, p, cfg, imuCfg);
+      if (!bad && cfg->cutWatch && ffsimCoreWatch(core, &sim->imu, sim->motorCmd, &sim->holdCmd)) {
+        sim->impactSeen = 1;
+        if (sim->cutT_s < 0.0) {
+          sim->cutT_s = sim->t_s;
+        }
+      }
       double *row = rec + ((size_t)k * 10 + (size_t)ms) * FFSIM_R_COUNT;
       recordMs(sim, p, row);
       if (!bad && row[FFSIM_R_ENERGY] - sim->extWork_J > sim->energy0_J + cfg->energyTol_J) {

@@ -107,6 +107,12 @@ int ffsimSimplifiedLoopRun(ffsimSimpLoop_t *sim, const ffsimLoopConfig_t *cfg, c
       ffsimImuHw(&sim->imu, imuCfg, acc, gyro, dt);
       ffsimImuSample(&sim->imu, imuCfg);
       sim->t_s += dt;
+      if (cfg->cutWatch && ffsimCoreWatch(core, &sim->imu, sim->motorCmd, &sim->holdCmd)) {
+        sim->impactSeen = 1;
+        if (sim->cutT_s < 0.0) {
+          sim->cutT_s = sim->t_s;
+        }
+      }
       if (sim->impactSeen) {
         sim->elecEnergy_J += power * dt;
       }

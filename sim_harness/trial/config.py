@@ -76,7 +76,10 @@ class TrialConfig:
     # THRUST_MAX 0.12 N) | "foerster" (raw PWM, Foerster 2015)
     thrust_map: str = "app-config"
     simplified_variant: str = "consistent"  # model="simplified": "consistent" | "paper" (Eqs. 1-2 as printed)
-    approach_s: float = 0.8  # free flight from the start command to the foot's contact (> core.armDelay_s)
+    approach_s: float = 0.8  # free flight from the start command to the foot's contact
+    # The cut watch (ffCoreWatch) on every 1 kHz IMU sample cuts the motors within 1 ms of the
+    # detection, as the firmware's controller hook does; False: the 100 Hz core's cut alone.
+    cut_watch: bool = True
 
     def validate(self) -> None:
         """Raise UsageError naming the first bad field and its allowed range."""
@@ -118,6 +121,8 @@ class TrialConfig:
         _check_range("approach_s", self.approach_s, 0.02, 5.0, "s")
         if not isinstance(self.seed, numbers.Integral) or isinstance(self.seed, bool) or self.seed < 0:
             raise UsageError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not isinstance(self.cut_watch, bool):
+            raise UsageError(f"cut_watch must be true or false, got {self.cut_watch!r}")
         if self.contact_law not in ("held", "printed"):
             raise UsageError(f"contact_law must be 'held' or 'printed', got {self.contact_law!r}")
         if self.thrust_model not in ("motors", "paper_torque"):

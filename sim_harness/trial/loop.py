@@ -82,6 +82,7 @@ class RawRun:
     params: np.ndarray
     v_normal_mps: float
     impact: dict | None = None  # run_multilink_raw: _impact_state
+    cut_t_s: float = -1.0  # when the cut watch cut the motors, -1 if it did not
 
 
 def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, contact_law: str,
@@ -164,6 +165,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
     loop_cfg.dragC_kgpm = drag_N / speed**2
     ke0 = 0.5 * af.total_mass_kg * float(qd0[0] ** 2 + qd0[1] ** 2)
     loop_cfg.energyTol_J = 0.05 + 0.5 * ke0
+    loop_cfg.cutWatch = int(cfg.cut_watch)
 
     p_c = ffi.new("double[]", p.tolist())
     sim = ffi.new("ffsimLoop_t *")
@@ -186,7 +188,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         first_release_t_s=float(sim.firstRelease_s), electrical_energy_J=float(sim.elecEnergy_J),
         peak_demand_N=float(sim.peakDemand_N), contact_t_s=cfg.approach_s, airframe=af, params=p, v_normal_mps=v_n,
         steps=(int(sim.fineSteps), int(sim.coarseSteps)),
-        impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None,
+        impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None, cut_t_s=float(sim.cutT_s),
     )
 
 
@@ -307,6 +309,8 @@ def _metrics(raw: RawRun, lib, t, R, C) -> dict:
         "contact_t_s": raw.first_catch_t_s if raw.first_catch_t_s >= 0 else None,
         "impact_detect_t_s": detect_t,
         "impact_detect_delay_s": (detect_t - raw.first_catch_t_s) if (detect_t is not None and raw.first_catch_t_s >= 0) else None,
+        # The motors' cut after the first touch: the watch's millisecond, else the core's impact tick.
+        "motor_cut_delay_s": _cut_delay(raw, detect_t),
         "catches": raw.catches,
         "plant_steps_fine": raw.steps[0],
         "plant_steps_coarse": raw.steps[1],
@@ -318,6 +322,11 @@ def _metrics(raw: RawRun, lib, t, R, C) -> dict:
         "core_final_phase": PHASES[int(C("PHASE")[-1])],
         **(raw.impact or {}),
     }
+
+
+def _cut_delay(raw: RawRun, detect_t_s: float | None) -> float | None:
+    cut = raw.cut_t_s if raw.cut_t_s >= 0 else detect_t_s
+    return cut - raw.first_catch_t_s if (cut is not None and raw.first_catch_t_s >= 0) else None
 
 
 def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
@@ -347,7 +356,9 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
     rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
+    loop_cfg.cutWatch = int(cfg.cut_watch)
     sim = ffi.new("ffsimSimpLoop_t *")
+    sim.cutT_s = -1.0
     pitch0 = -math.radians(cfg.impact_pitch_deg)
     lib.ffsimImuInit(ffi.addressof(sim, "imu"), imu_cfg, int(rng.integers(1, 2**63 - 1)), pitch0)
     sim.plantParams = [fp.m_c_kg, fp.L0_m, fp.k_k_Npm, fp.b_k_Nspm, fp.g_mps2, fp.I_yy_kgm2]
@@ -367,7 +378,7 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
         catches=1 if sim.inContact else 0, releases=int(sim.detached), first_catch_t_s=cfg.approach_s if sim.inContact else -1.0,
         first_release_t_s=float(sim.detachT_s) if sim.detached else -1.0, electrical_energy_J=float(sim.elecEnergy_J),
         peak_demand_N=float(rec[:, lib.FFSIM_R_DEMAND].max()) if rec.size else 0.0, contact_t_s=cfg.approach_s, airframe=af, params=np.array(list(sim.plantParams)), v_normal_mps=cfg.v0_mps,
-        steps=(0, int(ran) * 10 * 10),
+        steps=(0, int(ran) * 10 * 10), cut_t_s=float(sim.cutT_s),
     )
 
 

@@ -24,7 +24,8 @@ THETA_TOL_DEG = 0.5
 @pytest.mark.parametrize("k_N_per_m", [None, 0.1 * RIGID_THIGH_K_N_PER_M])
 def test_that_a_rigid_thigh_flies_the_2_mps_trial_as_the_chain_without_the_slide(k_N_per_m):
     # The default, and a tenth of its stiffness: "rigid" is a stand-in whose value does not matter.
-    res = run_trial(TrialConfig(thigh_k_N_per_m=k_N_per_m), record=False)
+    # The reference flew the 100 Hz cut (the cut watch came later): compare like with like.
+    res = run_trial(TrialConfig(thigh_k_N_per_m=k_N_per_m, cut_watch=False), record=False)
     m = res.metrics
     assert res.outcome == "perched", res.reason
     assert m["releases"] == 0 and m["catches"] == 1
