@@ -79,6 +79,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the thigh's axial damper [N s/m], with --thigh-k (default 0; Table IV: 0, 0.4, 0.8)")
     parser.add_argument("--duration", type=float, default=d.duration_s,
                         help=f"simulated time [s] (default {d.duration_s:g})")
+    parser.add_argument("--no-cut-watch", dest="cut_watch", action="store_false",
+                        help="cut the motors at the 100 Hz core's tick only, not on the 1 kHz sample the cut "
+                             "watch detects the hit on (default: the watch, as the firmware)")
     parser.add_argument("--seed", type=int, default=0, help="RNG seed (IMU noise and bias)")
     parser.add_argument("-o", "--out", default=None,
                         help="output folder (recordings and plots), created when missing; none: nothing written")
@@ -124,7 +127,7 @@ def _build_configs(args: argparse.Namespace):
             seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_s=args.motor_tau, duration_s=args.duration,
             airframe=args.airframe, contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
-            thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
+            thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b, cut_watch=args.cut_watch,
         )
         cfg.validate()
         configs.append(cfg)
