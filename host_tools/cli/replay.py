@@ -3,7 +3,8 @@
 Runs each log's IMU through the C core as the firmware would (sim_harness.core.replay: every 10th
 logged filtered sample, the real time between them, the approach armed over the whole log and
 restarted after each ending) and reports every detection and the margin: the threshold over the
-largest detector signal (deceleration along body x) while armed.
+largest detector signal (deceleration along body x) while armed; then the same for the cut watch
+on every logged sample (the 1 kHz false-cut margin).
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
               f"{r.threshold_g:.3f} g: margin {r.margin:.2f}x over {r.armed_s:.1f} s armed")
         for t in r.detections_s:
             print(f"  detection at t = {t:.3f} s")
+        w = f"{len(r.watch_detections_s)} cut(s)" if r.watch_detections_s else "no cut"
+        print(f"  cut watch (every sample): {w}; peak {r.watch_peak_statistic_g:.3f} g at t = "
+              f"{r.watch_peak_t_s:.3f} s: margin {r.watch_margin:.2f}x")
         for t, reason in r.aborts:
             if reason != "approach_timeout":
                 print(f"  ended at t = {t:.3f} s: {reason} (restarted)")

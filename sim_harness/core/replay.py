@@ -8,6 +8,9 @@ over the whole log: START on the first tick, no arm delay, the longest approach 
 new START on the tick after every ending (a detection, a fault, a time-out). Each detection is
 the time of an impact tick; the peak statistic is the largest detector signal over the armed
 ticks (the deceleration along body x, g), so threshold / peak is the margin the flight kept.
+A second pass flies the cut watch as the firmware does (ffCoreWatch on every logged sample, the
+core on every 10th): its peak is the largest statistic of any 1 kHz sample while armed, its
+margin the 1 kHz false-cut margin, its detections the samples the watch would have cut on.
 
     from sim_harness.core.replay import replay_log
     r = replay_log(read_log("log30"), until_s=66.9)
@@ -43,6 +46,15 @@ class ReplayResult:
     armed_s: float  # time spent armed (in the approach)
     aborts: tuple[tuple[float, str], ...]  # (t_s, reason) of every other ending (faults)
     ticks: int
+    watch_detections_s: tuple[float, ...] = ()  # the samples the cut watch cut on, log time [s]
+    watch_peak_statistic_g: float = 0.0  # largest statistic of any armed 1 kHz sample
+    watch_peak_t_s: float = float("nan")
+
+    @property
+    def watch_margin(self) -> float:
+        """threshold / the watch's peak: the 1 kHz false-cut margin."""
+        p = self.watch_peak_statistic_g
+        return self.threshold_g / p if p > 0 else float("inf")
 
     @property
     def margin(self) -> float:
@@ -55,6 +67,9 @@ class ReplayResult:
             "peak_statistic_g": self.peak_statistic_g, "peak_t_s": self.peak_t_s,
             "threshold_g": self.threshold_g, "margin": self.margin, "armed_s": self.armed_s,
             "aborts": [{"t_s": t, "reason": r} for t, r in self.aborts], "ticks": self.ticks,
+            "watch": {"detections": [{"t_s": t} for t in self.watch_detections_s],
+                      "peak_statistic_g": self.watch_peak_statistic_g, "peak_t_s": self.watch_peak_t_s,
+                      "margin": self.watch_margin},
         }
 
 
@@ -64,8 +79,8 @@ def replay_params(impact_acc_g: float | None = None) -> CoreParams:
     return p if impact_acc_g is None else dataclasses.replace(p, impactAcc_g=impact_acc_g)
 
 
-def _imu_ticks(log: FlightLog, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t_s, acc (n, 3), gyro (n, 3)) on every 10th accelerometer sample."""
+def _imu_ticks(log: FlightLog, source: str, every: int = IMU_SAMPLES_PER_TICK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t_s, acc (n, 3), gyro (n, 3)) on every 10th accelerometer sample (every sample with every 1)."""
     missing = [n for n in ACC + GYRO if not log.has(n)]
     if missing:
         # Not filled with zeros: the core's stuck-sensor check reads all six channels, and a
@@ -76,7 +91,7 @@ def _imu_ticks(log: FlightLog, source: str) -> tuple[np.ndarray, np.ndarray, np.
     t_acc, _ = log.signal(ACC[0])
     if len(t_acc) < IMU_SAMPLES_PER_TICK:
         raise LogFormatError(source, None, f"only {len(t_acc)} accelerometer samples, fewer than one 100 Hz tick")
-    idx = np.arange(IMU_SAMPLES_PER_TICK - 1, len(t_acc), IMU_SAMPLES_PER_TICK)
+    idx = np.arange(every - 1, len(t_acc), every)
     t = t_acc[idx]
     acc = np.column_stack([log.signal(n)[1][idx] for n in ACC])
     t_gyro, _ = log.signal(GYRO[0])
@@ -126,8 +141,44 @@ def replay_log(log: FlightLog, impact_acc_g: float | None = None, until_s: float
             aborts.append((float(t[i]), out.abort_reason))
             core.reset()
             restart = True
+    w_det, w_peak, w_peak_t = _replay_watched(log, params, until_s, source)
     return ReplayResult(tuple(detections), float(max(peak, 0.0)), peak_t, params.impactAcc_g,
-                        armed_ticks_s, tuple(aborts), len(t))
+                        armed_ticks_s, tuple(aborts), len(t), w_det, w_peak, w_peak_t)
+
+
+def _replay_watched(log: FlightLog, params: CoreParams, until_s: float | None,
+                    source: str) -> tuple[tuple[float, ...], float, float]:
+    """The firmware's 1 kHz path over the log: (the watch's cuts [s], its peak statistic [g], when)."""
+    core = Core(params)
+    t, acc, gyro = _imu_ticks(log, source, every=1)
+    if until_s is not None:
+        keep = (t - t[0]) <= until_s
+        t, acc, gyro = t[keep], acc[keep], gyro[keep]
+    roll = _attitude(log, t, "stateEstimate.roll")
+    pitch = _attitude(log, t, "stateEstimate.pitch")
+    cuts: list[float] = []
+    peak, peak_t = 0.0, float("nan")
+    restart, cut, tick, last_tick_t = True, False, 0, t[0] - 0.01
+    for i in range(len(t)):
+        if not restart and not cut:
+            # The watch's statistic, as ffCoreWatch forms it (mean from the last step - acc.x).
+            stat = core.c.state.accMeanXQ16 / 65536.0 - float(np.clip(acc[i, 0], -24.0, 24.0))
+            if stat > peak:
+                peak, peak_t = stat, float(t[i])
+            if core.watch(acc[i], gyro[i], roll[i], pitch[i]):
+                cut = True
+                cuts.append(float(t[i]))
+        if i % IMU_SAMPLES_PER_TICK != IMU_SAMPLES_PER_TICK - 1:
+            continue
+        tick += 1
+        cmd = "start" if restart else "none"
+        out = core.step(acc[i], gyro[i], roll[i], pitch[i], tick, cmd, dt_us=int(round((t[i] - last_tick_t) * 1e6)))
+        last_tick_t = t[i]
+        restart = False
+        if PHASES.index(out.phase) == _IMPACT or PHASES.index(out.phase) in _TERMINAL:
+            core.reset()
+            restart, cut = True, False
+    return tuple(cuts), float(peak), peak_t
 
 
 __all__ = ["ReplayResult", "replay_log", "replay_params", "IMU_SAMPLES_PER_TICK"]

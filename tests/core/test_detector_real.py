@@ -3,7 +3,8 @@ armed over the whole log, restarted after each ending, as `flipflap replay` runs
 that never hits a wall must keep the threshold at least 3x above its largest deceleration.
 
 Measured with the default 0.6 g: log00 (Lighthouse flight) 0.146 g, 4.1x; log05 (standing)
-0.004 g, 153x; log30 (67.5 s flight, up to its landing) 0.032 g, 18.6x.
+0.004 g, 153x; log30 (67.5 s flight, up to its landing) 0.032 g, 18.6x. The cut watch on every
+1 kHz sample: 0.146 g (4.1x), 0.0044 g (137x), 0.044 g (13.7x).
 """
 
 from __future__ import annotations
@@ -28,6 +29,15 @@ def test_that_no_real_flight_triggers_and_each_keeps_a_3x_margin(name, until_s):
     assert r.margin >= 3.0, (r.peak_statistic_g, r.peak_t_s)
     assert all(reason == "approach_timeout" for _, reason in r.aborts), r.aborts  # no sensor fault
     assert r.armed_s > 0.95 * (r.ticks / 101.0)
+
+
+@pytest.mark.parametrize("name, until_s", [("log00", None), ("log05", None), ("log30", LOG30_LANDING_S)])
+def test_that_the_cut_watch_on_every_sample_never_cuts_a_real_flight_and_keeps_a_3x_margin(name, until_s):
+    r = replay_log(_log(name), until_s=until_s, source=name)
+    assert r.watch_detections_s == ()
+    assert r.watch_margin >= 3.0, (r.watch_peak_statistic_g, r.watch_peak_t_s)
+    # every 1 kHz sample is at least what the 100 Hz core saw on its own samples
+    assert r.watch_peak_statistic_g >= r.peak_statistic_g - 1e-6
 
 
 def test_that_log30s_largest_deceleration_is_its_landing_on_the_floor():
