@@ -1,4 +1,5 @@
-"""The Crazyflie 2.0 IMU and attitude estimate as the firmware sees them (the C model is csrc/imu.c).
+"""The Crazyflie's IMU and attitude estimate as the firmware sees them (the C model is csrc/imu.c):
+the 2.0's MPU-9250 (MPU9250, the default) and the 2.1's BMI088 (BMI088); IMUS names them.
 
 Chain per axis: true specific force / rate at the body CoM -> MPU-9250 hardware low-pass (first
 order, advanced with the plant) -> 1 kHz sample + constant bias + white noise -> clip at the full
@@ -15,6 +16,15 @@ Ours: the per-sample noise sigma is density * sqrt(ENBW) with ENBW = pi/2 * DLPF
 order filter's noise bandwidth); residual biases after the firmware's calibration: 1-sigma 0.02 g
 per accelerometer axis and 0.1 deg/s per gyro axis (the gyro bias is estimated at rest by the
 firmware; the accelerometer is not), drawn per trial from the seed.
+
+BMI088 (the firmware's driver, sensors_bmi088_bmp3xx.c at 2a18fc29): acc +-24 g (lines 71-73,
+BMI088_ACCEL_RANGE_24G), 1600 Hz output data rate with OSR4 (lines 450-452), whose -3 dB
+bandwidth is 145 Hz (BMI088 datasheet, accelerometer filter table), read at the sensor task's
+1 kHz (line 61): each read takes the latest 1.6 kHz output (acc_odr_hz); gyro +-2000 deg/s
+(lines 68-69) at 1000 Hz ODR with 116 Hz bandwidth (lines 411-413); the same firmware 2-pole
+filters after them (the sensor task's applyAxis3fLpf, lines 330 and 342). Noise densities
+typical 175 ug/sqrt(Hz) (acc) and 0.014 deg/s/sqrt(Hz) (gyro) (BMI088 datasheet). Its digital
+filters are modelled as first order at their -3 dB bandwidth, as the MPU-9250's DLPF.
 """
 
 from __future__ import annotations
@@ -39,6 +49,8 @@ class ImuParams:
     gyro_bias_sigma_dps: float = 0.1
     est_kp: float = 0.8  # Mahony twoKp [1/s]
     est_rate_hz: float = 250.0
+    acc_odr_hz: float = 1000.0  # the accelerometer's output rate; the firmware reads at 1 kHz
+    name: str = "mpu9250"  # host_tools.names.SENSORS
 
     @property
     def acc_lsb_g(self) -> float:
@@ -53,6 +65,49 @@ class ImuParams:
         acc = self.acc_noise_density_g * math.sqrt(math.pi / 2 * self.acc_hw_hz)
         gyro = self.gyro_noise_density_dps * math.sqrt(math.pi / 2 * self.gyro_hw_hz)
         return acc, gyro
+
+
+MPU9250 = ImuParams()
+BMI088 = ImuParams(acc_hw_hz=145.0, gyro_hw_hz=116.0, acc_clip_g=24.0, acc_noise_density_g=175e-6,
+                   gyro_noise_density_dps=0.014, acc_odr_hz=1600.0, name="bmi088")
+IMUS: dict[str, ImuParams] = {p.name: p for p in (MPU9250, BMI088)}
+READ_HZ = 1000.0  # the firmware's sensor task reads the IMU at 1 kHz
+
+
+def firmware_samples(acc_true_g: np.ndarray, gyro_true_dps: np.ndarray, fine_hz: float, params: ImuParams,
+                     rng: np.random.Generator | None, n_reads: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """True body-frame specific force [g] and rate [deg/s], (n, 3) each on a grid of fine_hz (a
+    multiple of 1 kHz), through the chain above: the hardware low-pass (first order, exact for a
+    piecewise-constant input), the accelerometer's output data rate (each 1 kHz read takes its
+    latest output), white noise, the full-scale clip and the 16-bit register, the firmware's
+    lpf2p. Returns the firmware's 1 kHz samples (acc [g], gyro [deg/s]), (n_reads, 3) each."""
+    per = int(round(fine_hz / READ_HZ))
+    n = len(acc_true_g) // per if n_reads is None else n_reads
+    t_read = (np.arange(n) + 1) * per - 1  # the fine index each 1 kHz read happens at
+    out = []
+    for x, hw_hz, clip, lsb, fw_hz, odr_hz, k in (
+            (acc_true_g, params.acc_hw_hz, params.acc_clip_g, params.acc_lsb_g, params.acc_fw_hz, params.acc_odr_hz, 0),
+            (gyro_true_dps, params.gyro_hw_hz, params.gyro_clip_dps, params.gyro_lsb_dps, params.gyro_fw_hz, READ_HZ, 1)):
+        hw = np.column_stack([_first_order(x[:, c], math.exp(-2.0 * math.pi * hw_hz / fine_hz)) for c in range(3)])
+        # The sensor's j-th output closes its period at fine index floor((j + 1) fine / odr) - 1; a read
+        # finds the latest output at or before it.
+        outs = np.floor((np.arange(int(len(x) * odr_hz / fine_hz) + 1) + 1) * fine_hz / odr_hz + 1e-9).astype(int) - 1
+        idx = outs[np.clip(np.searchsorted(outs, t_read, side="right") - 1, 0, len(outs) - 1)]
+        v = hw[np.clip(idx, 0, len(hw) - 1)]
+        if rng is not None:
+            v = v + rng.normal(0.0, params.noise_sigma()[k], v.shape)
+        raw = np.clip(np.round(v / lsb), -32768, 32767) * lsb  # 16-bit register: +full scale is 32767 LSB
+        out.append(np.column_stack([lpf2p_reference(raw[:, c], READ_HZ, fw_hz) for c in range(3)]))
+    return out[0], out[1]
+
+
+def _first_order(x: np.ndarray, a: float) -> np.ndarray:
+    """y[i] = a y[i-1] + (1 - a) x[i], settled at x[0] (the vehicle was flying before)."""
+    y, out, b = float(x[0]), np.empty(len(x)), 1.0 - a
+    for i, v in enumerate(x.tolist()):
+        y = a * y + b * v
+        out[i] = y
+    return out
 
 
 def draw_biases(params: ImuParams, rng: np.random.Generator, scale: float) -> tuple[np.ndarray, np.ndarray]:

@@ -1,9 +1,10 @@
 """Wall contacts as the firmware hands them to the core, through the project's IMU model.
 
-The chain of sim_harness/sensors/imu.py per axis: the true specific force -> the MPU-9250's first
-order hardware low-pass (41 Hz, advanced here on a 0.1 ms grid, as the plant advances it) ->
-1 kHz sample + datasheet white noise -> clip at 16 g and round to the 16-bit register -> the
-firmware's 2-pole low-pass at 30 Hz -> every 10th sample to the core. The contact is a half-sine
+The chain of sim_harness/sensors/imu.py (firmware_samples) per axis: the true specific force -> the
+IMU's first order hardware low-pass (the MPU-9250's 41 Hz by default, the BMI088's 145 Hz; on a
+0.1 ms grid, as the plant advances it) -> 1 kHz read + datasheet white noise -> clip at full scale
+and round to the 16-bit register -> the firmware's 2-pole low-pass at 30 Hz -> every 10th sample
+to the core. The contact is a half-sine
 push along body -x (the leg line) that removes the radial speed v0 cos(pitch) in `contact_s`
 (sim_harness.sensors.scenario.impact_pulse_g's shape), during an approach at 30 deg nose-down by default
 (thrust along body z holding the height: acc.z = 1 / cos 30 deg; drag 0.05 g).
@@ -14,11 +15,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import lfilter
 
-from sim_harness.sensors.imu import ImuParams, lpf2p_reference
+from sim_harness.sensors.imu import MPU9250, ImuParams, firmware_samples, lpf2p_reference
 
-IMU = ImuParams()
+IMU = MPU9250
 FINE = 10  # 0.1 ms steps per 1 kHz sample
 RAW_HZ = 1000
 DECIM = 10
@@ -26,27 +26,17 @@ CONTACT_AT_SAMPLE = 1000  # the 1 kHz sample at which the contact tick's window 
 APPROACH_PITCH_DEG = 30.0
 
 
-def _hardware_lowpass(x: np.ndarray, cutoff_hz: float) -> np.ndarray:
-    """First order, exact for a piecewise-constant input on the fine grid, started settled."""
-    a = math.exp(-2.0 * math.pi * cutoff_hz / (RAW_HZ * FINE))
-    y, _ = lfilter([1.0 - a], [1.0, -a], x, axis=0, zi=a * x[:1])
-    return y
-
-
-def firmware_acc(acc_true_fine: np.ndarray, rng: np.random.Generator | None, decim: int = DECIM) -> np.ndarray:
+def firmware_acc(acc_true_fine: np.ndarray, rng: np.random.Generator | None, decim: int = DECIM,
+                 imu: ImuParams = MPU9250) -> np.ndarray:
     """(n * FINE, 3) true specific force [g] -> every decim-th firmware sample: the core's 100 Hz
     samples (n / 10, 3) [g] by default, the watch's 1 kHz stream with decim 1."""
-    hw = _hardware_lowpass(acc_true_fine, IMU.acc_hw_hz)[FINE - 1::FINE]
-    if rng is not None:
-        hw = hw + rng.normal(0.0, IMU.noise_sigma()[0], hw.shape)
-    lsb = IMU.acc_lsb_g
-    raw = np.clip(np.round(hw / lsb), -32768, 32767) * lsb  # 16-bit register: +16 g is 32767 LSB
-    fw = np.column_stack([lpf2p_reference(raw[:, k], RAW_HZ, IMU.acc_fw_hz) for k in range(3)])
+    fw, _ = firmware_samples(acc_true_fine, np.zeros_like(acc_true_fine), RAW_HZ * FINE, imu, rng)
     return fw[decim - 1::decim]
 
 
 def contact(v0_mps: float, contact_s: float, offset_ms: float, seed: int | None = 0,
-            n_samples: int = 1200, pitch_deg: float = APPROACH_PITCH_DEG, decim: int = DECIM) -> tuple[np.ndarray, int]:
+            n_samples: int = 1200, pitch_deg: float = APPROACH_PITCH_DEG, decim: int = DECIM,
+            imu: ImuParams = MPU9250) -> tuple[np.ndarray, int]:
     """(acc at 100 Hz, index of the first 100 Hz sample whose 10 ms window holds the contact); with
     decim 1: (acc at 1 kHz, index of the 1 kHz sample whose millisecond holds the contact's start).
 
@@ -64,8 +54,8 @@ def contact(v0_mps: float, contact_s: float, offset_ms: float, seed: int | None 
     rng = None if seed is None else np.random.default_rng(seed)
     # 100 Hz sample k is 1 kHz sample 10 k + 9: it closes the window of samples 10 k .. 10 k + 9
     if decim == 1:
-        return firmware_acc(acc, rng, 1), CONTACT_AT_SAMPLE + int(offset_ms)
-    return firmware_acc(acc, rng), CONTACT_AT_SAMPLE // DECIM
+        return firmware_acc(acc, rng, 1, imu), CONTACT_AT_SAMPLE + int(offset_ms)
+    return firmware_acc(acc, rng, imu=imu), CONTACT_AT_SAMPLE // DECIM
 
 
 def firmware_gyro_still(n_ticks: int, seed: int | None = 0, decim: int = DECIM) -> np.ndarray:
