@@ -4,25 +4,25 @@ The chain of sim_harness/sensors/imu.py (firmware_samples) per axis: the true sp
 IMU's first order hardware low-pass (the MPU-9250's 41 Hz by default, the BMI088's 145 Hz; on a
 0.1 ms grid, as the plant advances it) -> 1 kHz read + datasheet white noise -> clip at full scale
 and round to the 16-bit register -> the firmware's 2-pole low-pass at 30 Hz -> every 10th sample
-to the core. The contact is a half-sine
-push along body -x (the leg line) that removes the radial speed v0 cos(pitch) in `contact_s`
-(sim_harness.sensors.scenario.impact_pulse_g's shape), during an approach at 30 deg nose-down by default
-(thrust along body z holding the height: acc.z = 1 / cos 30 deg; drag 0.05 g).
+to the core. The contact is
+sim_harness.sensors.contact.wall_contact: a half-sine push along body -x (the leg line) that
+removes the radial speed v0 cos(pitch) in `contact_s`, during an approach at 30 deg nose-down by
+default.
 """
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from sim_harness.sensors.contact import CONTACT_AT_MS, wall_contact
 from sim_harness.sensors.imu import MPU9250, ImuParams, firmware_samples, lpf2p_reference
 
 IMU = MPU9250
 FINE = 10  # 0.1 ms steps per 1 kHz sample
 RAW_HZ = 1000
 DECIM = 10
-CONTACT_AT_SAMPLE = 1000  # the 1 kHz sample at which the contact tick's window starts
+CONTACT_AT_SAMPLE = CONTACT_AT_MS  # the 1 kHz sample at which the contact tick's window starts
 APPROACH_PITCH_DEG = 30.0
 
 
@@ -39,22 +39,12 @@ def contact(v0_mps: float, contact_s: float, offset_ms: float, seed: int | None 
             imu: ImuParams = MPU9250) -> tuple[np.ndarray, int]:
     """(acc at 100 Hz, index of the first 100 Hz sample whose 10 ms window holds the contact); with
     decim 1: (acc at 1 kHz, index of the 1 kHz sample whose millisecond holds the contact's start).
-
-    At approach pitch `pitch_deg` nose-down the leg line meets the wall at 90 - pitch_deg: the
-    contact removes v0 cos(pitch) along it, and holding the height takes acc.z = 1 / cos(pitch).
-    """
-    base = np.array([-0.05, 0.0, 1.0 / math.cos(math.radians(pitch_deg))])
-    acc = np.tile(base, (n_samples * FINE, 1))
-    n = max(1, int(round(contact_s * RAW_HZ * FINE)))
-    t = (np.arange(n) + 0.5) / (RAW_HZ * FINE)
-    v_radial = v0_mps * math.cos(math.radians(pitch_deg))
-    peak_g = math.pi * v_radial / (2.0 * contact_s) / 9.81
-    i0 = int(round((CONTACT_AT_SAMPLE + offset_ms) * FINE))
-    acc[i0:i0 + n, 0] -= peak_g * np.sin(math.pi * t / contact_s)
+    The contact: sim_harness.sensors.contact.wall_contact."""
+    acc, first_ms = wall_contact(v0_mps, contact_s, offset_ms, pitch_deg, n_samples)
     rng = None if seed is None else np.random.default_rng(seed)
     # 100 Hz sample k is 1 kHz sample 10 k + 9: it closes the window of samples 10 k .. 10 k + 9
     if decim == 1:
-        return firmware_acc(acc, rng, 1, imu), CONTACT_AT_SAMPLE + int(offset_ms)
+        return firmware_acc(acc, rng, 1, imu), first_ms
     return firmware_acc(acc, rng, imu=imu), CONTACT_AT_SAMPLE // DECIM
 
 

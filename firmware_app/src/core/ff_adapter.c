@@ -129,10 +129,13 @@ void ffAdapterParamsSetSensor(ffParams_t *params, uint8_t sensor)
     return;
   }
   params->sensor = sensor;
-  /* docs/detector.md derives each from its sensor's filtered contact and
-   * flight figures. */
+  /* Each just under the softest contact's statistic by the deadline (0.5 m/s
+   * over 20 ms at 45 deg, the worst offset in a tick), rounded down to
+   * 0.05 g: 0.623 g behind the MPU-9250's 41 Hz filter, 0.943 g behind the
+   * BMI088's 145 Hz (docs/detector.md, python -m
+   * sim_harness.studies.detector_evidence). */
   if (sensor == (uint8_t)FF_SENSOR_BMI088) {
-    params->impactAcc_g = 0.6f;
+    params->impactAcc_g = 0.9f;
   } else if (sensor == (uint8_t)FF_SENSOR_MPU9250) {
     params->impactAcc_g = 0.6f;
   }
