@@ -12,7 +12,7 @@ Flights (sim_harness.sensors.aggressive): every scenario at both ends of every b
 peak is the largest statistic of any armed 1 kHz sample (the watch's false-cut figure, at least
 the 100 Hz step's).
 
-    python -m sim_harness.studies.detector_evidence   # prints the tables of docs/detector.md
+    python -m sim_harness.studies.detector_evidence [--quick]   # the tables of docs/detector.md
 """
 
 from __future__ import annotations
@@ -108,11 +108,14 @@ def nominal_peaks(sensor: str, seed: int = 1) -> dict[str, float]:
     return out
 
 
-def report(sensors=("mpu9250", "bmi088")) -> str:
+def report(sensors=("mpu9250", "bmi088"), quick: bool = False) -> str:
+    """The tables; quick: the contacts at their softest corner only (0.5 m/s, 20 ms, 45 deg, where
+    the full grid's floor lies)."""
     lines = []
     for sensor in sensors:
         thr = CoreParams.for_sensor(sensor).impactAcc_g
-        floor = contact_floor(sensor)
+        floor = contact_floor(sensor, speeds=(0.5,), durations=(0.02,), pitches=(45.0,)) if quick \
+            else contact_floor(sensor)
         lines.append(f"{sensor}: threshold {thr:.2f} g; softest contact by the deadline {floor.floor_g:.3f} g "
                      f"({floor.at[0]:g} m/s, {floor.at[1] * 1e3:g} ms, {floor.at[2]:g} deg, +{floor.at[3]:g} ms): "
                      f"{floor.floor_g / thr:.2f}x above it")
@@ -133,8 +136,9 @@ def report(sensors=("mpu9250", "bmi088")) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sensor", choices=sorted(IMUS), action="append", help="one sensor (default both)")
+    parser.add_argument("--quick", action="store_true", help="contacts at their softest corner only")
     args = parser.parse_args(argv)
-    print(report(tuple(args.sensor) if args.sensor else ("mpu9250", "bmi088")))
+    print(report(tuple(args.sensor) if args.sensor else ("mpu9250", "bmi088"), quick=args.quick))
     return 0
 
 
