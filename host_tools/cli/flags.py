@@ -19,6 +19,7 @@ SIM_FLAGS: dict[str, str] = {
     "pdFullScale_N": "--pd-full-scale", "adhesion_N": "--adhesion", "foot_mu": "--foot-mu", "airframe": "--airframe",
     "contact_law": "--contact-law", "thrust_map": "--thrust-map", "motor_tau_s": "--motor-tau",
     "duration_s": "--duration", "seed": "--seed", "tie": "--tie", "thigh_k_N_per_m": "--thigh-k", "thigh_b_Ns_per_m": "--thigh-b",
+    "sensor": "--sensor",
 }
 
 #: Fields and message labels of the studies (grid, plan, runner, tune) shared by `sweep` and `tune`.

@@ -79,6 +79,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the thigh's axial damper [N s/m], with --thigh-k (default 0; Table IV: 0, 0.4, 0.8)")
     parser.add_argument("--duration", type=float, default=d.duration_s,
                         help=f"simulated time [s] (default {d.duration_s:g})")
+    parser.add_argument("--sensor", default=d.sensor,
+                        help=f"IMU: mpu9250 (Crazyflie 2.0) | bmi088 (2.1), with its detector default (default {d.sensor})")
     parser.add_argument("--no-cut-watch", dest="cut_watch", action="store_false",
                         help="cut the motors at the 100 Hz core's tick only, not on the 1 kHz sample the cut "
                              "watch detects the hit on (default: the watch, as the firmware)")
@@ -118,7 +120,7 @@ def _build_configs(args: argparse.Namespace):
             core_kw[field] = v
     if args.pitch is not None:
         core_kw["approachPitch_deg"] = args.pitch
-    core = CoreParams(**core_kw)
+    core = CoreParams.for_sensor(args.sensor, **core_kw)
     config_from_params(core)  # one line naming a bad gain, before anything runs
     configs = []
     for s in _strategies(args.strategy):
@@ -127,7 +129,7 @@ def _build_configs(args: argparse.Namespace):
             seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, motor_tau_s=args.motor_tau, duration_s=args.duration,
             airframe=args.airframe, contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
-            thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b, cut_watch=args.cut_watch,
+            thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b, cut_watch=args.cut_watch, sensor=args.sensor,
         )
         cfg.validate()
         configs.append(cfg)

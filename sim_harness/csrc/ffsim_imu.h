@@ -1,6 +1,7 @@
 /**
- * The CF2.0 IMU as the firmware sees it (sim_harness/sensors/imu.py documents each number and its source):
- * MPU-9250 hardware low-pass (first order, continuous, advanced with the plant), 1 kHz sampling,
+ * The Crazyflie's IMU as the firmware sees it (sim_harness/sensors/imu.py documents each number and its
+ * source: the CF2.0's MPU-9250, the CF2.1's BMI088): hardware low-pass (first order, continuous,
+ * advanced with the plant), the accelerometer's own output rate when above 1 kHz, 1 kHz sampling,
  * bias + white noise, clip at the full-scale range, 16-bit quantization, then the firmware's 2-pole
  * Butterworth low-pass (lpf2p form: direct form II biquad at 1 kHz), and a planar complementary
  * (Mahony proportional) pitch estimator at 250 Hz. Body axes x forward, y left, z up; acc in g,
@@ -26,6 +27,7 @@ typedef struct {
   double accBias_g[3], gyroBias_dps[3]; /* constant biases of this trial */
   double estKp;                /* Mahony proportional gain (twoKp) [1/s] */
   double estRateHz;            /* estimator rate [Hz] (250) */
+  double accOdrHz;             /* accelerometer output rate above the 1 kHz read [Hz] (BMI088 1600), 0: the read's */
 } ffsimImuConfig_t;
 
 typedef struct {
@@ -41,6 +43,9 @@ typedef struct {
   int sampleCount;
   int primedHw;
   double hwDt, hwKa, hwKg;          /* cached low-pass factors for the last step size */
+  double accOdr_g[3];               /* the accelerometer's latest output at its own rate (accOdrHz) */
+  double odrClock_s;                /* time since that output [s] */
+  int primedOdr;                    /* accOdr_g holds an output */
 } ffsimImu_t;
 
 void ffsimBiquadInit(ffsimBiquad_t *f, double sampleHz, double cutoffHz);

@@ -99,6 +99,21 @@ void ffsimImuHw(ffsimImu_t *imu, const ffsimImuConfig_t *cfg, const double acc_g
     imu->accHw_g[i] += ka * (acc_g[i] - imu->accHw_g[i]);
     imu->gyroHw_dps[i] += kg * (gyro_dps[i] - imu->gyroHw_dps[i]);
   }
+  /* The sensor's own output at its rate, latched on the plant step that crosses each period (at
+   * most one step, 0.2 ms, late); the 1 kHz read takes the latest. */
+  if (cfg->accOdrHz > 0.0) {
+    double period = 1.0 / cfg->accOdrHz;
+    imu->odrClock_s += dt;
+    if (imu->odrClock_s >= period || !imu->primedOdr) {
+      for (int i = 0; i < 3; i++) {
+        imu->accOdr_g[i] = imu->accHw_g[i];
+      }
+      if (imu->primedOdr) {
+        imu->odrClock_s = fmod(imu->odrClock_s, period);
+      }
+      imu->primedOdr = 1;
+    }
+  }
 }
 
 static double quantizeClip(double x, double lsb, double clip) {
@@ -119,7 +134,8 @@ static double quantizeClip(double x, double lsb, double clip) {
 
 void ffsimImuSample(ffsimImu_t *imu, const ffsimImuConfig_t *cfg) {
   for (int i = 0; i < 3; i++) {
-    double a = imu->accHw_g[i] + cfg->accBias_g[i] + cfg->accNoise_g * ffsimGauss(imu);
+    double hw = cfg->accOdrHz > 0.0 ? imu->accOdr_g[i] : imu->accHw_g[i];
+    double a = hw + cfg->accBias_g[i] + cfg->accNoise_g * ffsimGauss(imu);
     double g = imu->gyroHw_dps[i] + cfg->gyroBias_dps[i] + cfg->gyroNoise_dps * ffsimGauss(imu);
     imu->accRaw_g[i] = quantizeClip(a, cfg->accLsb_g, cfg->accClip_g);
     imu->gyroRaw_dps[i] = quantizeClip(g, cfg->gyroLsb_dps, cfg->gyroClip_dps);

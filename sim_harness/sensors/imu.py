@@ -89,9 +89,10 @@ def firmware_samples(acc_true_g: np.ndarray, gyro_true_dps: np.ndarray, fine_hz:
             (acc_true_g, params.acc_hw_hz, params.acc_clip_g, params.acc_lsb_g, params.acc_fw_hz, params.acc_odr_hz, 0),
             (gyro_true_dps, params.gyro_hw_hz, params.gyro_clip_dps, params.gyro_lsb_dps, params.gyro_fw_hz, READ_HZ, 1)):
         hw = np.column_stack([_first_order(x[:, c], math.exp(-2.0 * math.pi * hw_hz / fine_hz)) for c in range(3)])
-        # The sensor's j-th output closes its period at fine index floor((j + 1) fine / odr) - 1; a read
-        # finds the latest output at or before it.
-        outs = np.floor((np.arange(int(len(x) * odr_hz / fine_hz) + 1) + 1) * fine_hz / odr_hz + 1e-9).astype(int) - 1
+        # The sensor's j-th output is the value after the fine step that crosses the end of its period,
+        # at fine index ceil((j + 1) fine / odr) - 1 (as csrc/imu.c latches it); a read finds the
+        # latest output at or before it.
+        outs = np.ceil((np.arange(int(len(x) * odr_hz / fine_hz) + 1) + 1) * fine_hz / odr_hz - 1e-9).astype(int) - 1
         idx = outs[np.clip(np.searchsorted(outs, t_read, side="right") - 1, 0, len(outs) - 1)]
         v = hw[np.clip(idx, 0, len(hw) - 1)]
         if rng is not None:
@@ -127,6 +128,7 @@ def fill_c_config(cfg, params: ImuParams, acc_bias_g: np.ndarray, gyro_bias_dps:
         cfg.accBias_g[i] = float(acc_bias_g[i])
         cfg.gyroBias_dps[i] = float(gyro_bias_dps[i])
     cfg.estKp, cfg.estRateHz = params.est_kp, params.est_rate_hz
+    cfg.accOdrHz = params.acc_odr_hz if params.acc_odr_hz > READ_HZ else 0.0
 
 
 def lpf2p_coefficients(sample_hz: float, cutoff_hz: float) -> tuple[float, float, float, float, float]:

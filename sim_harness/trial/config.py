@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from host_tools.errors import UsageError
-from host_tools.names import STRATEGIES
+from host_tools.names import SENSORS, STRATEGIES
 from sim_harness.plants.airframe import AIRFRAMES, FOOT_MU_MAX, THIGH_B_RANGE_NS_PER_M, THIGH_K_RANGE_N_PER_M
 from sim_harness.plants.params_paper import TABLE_IV
 
@@ -80,6 +80,10 @@ class TrialConfig:
     # The cut watch (ffCoreWatch) on every 1 kHz IMU sample cuts the motors within 1 ms of the
     # detection, as the firmware's controller hook does; False: the 100 Hz core's cut alone.
     cut_watch: bool = True
+    # The IMU (host_tools.names.SENSORS): the CF2.0's MPU-9250 or the CF2.1's BMI088 (sensors/imu.py);
+    # overrides core.sensor (its clip levels); core's threshold stays as given (CoreParams.for_sensor
+    # gives that sensor's default).
+    sensor: str = "mpu9250"
 
     def validate(self) -> None:
         """Raise UsageError naming the first bad field and its allowed range."""
@@ -121,6 +125,8 @@ class TrialConfig:
         _check_range("approach_s", self.approach_s, 0.02, 5.0, "s")
         if not isinstance(self.seed, numbers.Integral) or isinstance(self.seed, bool) or self.seed < 0:
             raise UsageError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.sensor not in SENSORS:
+            raise UsageError(f"sensor must be one of {', '.join(SENSORS)}, got {self.sensor!r}")
         if not isinstance(self.cut_watch, bool):
             raise UsageError(f"cut_watch must be true or false, got {self.cut_watch!r}")
         if self.contact_law not in ("held", "printed"):

@@ -119,10 +119,11 @@ def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
     return replace(af, joints=(*af.joints[:2], j3, af.joints[3]))
 
 
-def _imu_config(seed: int, bias_scale: float, noise_scale: float) -> tuple[np.random.Generator, object]:
+def _imu_config(seed: int, bias_scale: float, noise_scale: float,
+                sensor: str = "mpu9250") -> tuple[np.random.Generator, object]:
     """The trial's RNG and its IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
     rng = np.random.default_rng(seed)
-    ip = imu_model.ImuParams()
+    ip = imu_model.IMUS[sensor]
     acc_b, gyro_b = imu_model.draw_biases(ip, rng, bias_scale)
     imu_cfg = ffi.new("ffsimImuConfig_t *")
     imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, noise_scale)
@@ -137,10 +138,10 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
     v_n = cfg.v0_mps
     q0, qd0 = ml.initial_state(pv, -math.radians(cfg.impact_pitch_deg), v_n, v_n * cfg.approach_s)
     # The core flies the trial's impact pitch (one knob for the setpoint and the starting attitude).
-    core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg)
+    core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg, sensor=cfg.sensor)
     core = Core(core_params)
 
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.sensor)
 
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     loop_cfg.dtCoarse_s, loop_cfg.dtFine_s = dt_coarse_s, dt_fine_s
@@ -352,8 +353,8 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
     fp = FlipParams(v0_mps=cfg.v0_mps, theta0_rad=math.radians(90.0 - cfg.impact_pitch_deg),
                     k_k_Npm=k * s, b_k_Nspm=b * s)
     af = _cfg_airframe(cfg)
-    core = Core(replace(cfg.core, strategy=cfg.strategy))
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale)
+    core = Core(replace(cfg.core, strategy=cfg.strategy, sensor=cfg.sensor))
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.sensor)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
     loop_cfg.cutWatch = int(cfg.cut_watch)

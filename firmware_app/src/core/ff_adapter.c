@@ -131,7 +131,7 @@ void ffAdapterParamsSetSensor(ffParams_t *params, uint8_t sensor)
   params->sensor = sensor;
   /* Each just under the softest contact's statistic by the deadline (0.5 m/s
    * over 20 ms at 45 deg, the worst offset in a tick), rounded down to
-   * 0.05 g: 0.623 g behind the MPU-9250's 41 Hz filter, 0.943 g behind the
+   * 0.05 g: 0.623 g behind the MPU-9250's 41 Hz filter, 0.956 g behind the
    * BMI088's 145 Hz (docs/detector.md, python -m
    * sim_harness.studies.detector_evidence). */
   if (sensor == (uint8_t)FF_SENSOR_BMI088) {

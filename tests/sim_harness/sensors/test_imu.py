@@ -20,10 +20,10 @@ def _c():
     return ffi, lib
 
 
-def _imu(noise_scale=0.0, acc_bias=(0, 0, 0), gyro_bias=(0, 0, 0), pitch_rad=0.0, seed=1):
+def _imu(noise_scale=0.0, acc_bias=(0, 0, 0), gyro_bias=(0, 0, 0), pitch_rad=0.0, seed=1, params=imu.MPU9250):
     ffi, lib = _c()
     cfg = ffi.new("ffsimImuConfig_t *")
-    imu.fill_c_config(cfg, imu.ImuParams(), np.array(acc_bias, float), np.array(gyro_bias, float), noise_scale)
+    imu.fill_c_config(cfg, params, np.array(acc_bias, float), np.array(gyro_bias, float), noise_scale)
     state = ffi.new("ffsimImu_t *")
     lib.ffsimImuInit(state, cfg, seed, pitch_rad)
     return cfg, state
@@ -134,3 +134,40 @@ def test_that_the_estimated_pitch_folds_at_90_degrees_like_the_firmwares_euler_p
     acc, _ = imu.plant_to_firmware(np.array([0.0, 9.80665]), pitch, 0.0, 9.80665)
     rows = _feed(cfg, st, acc, (0, 0, 0), n_ms=100)
     assert rows[-1][3] == pytest.approx(80.0, abs=0.2)
+
+
+def test_that_the_bmi088_clips_at_24_g_so_16_to_24_g_pass():
+    cfg, st = _imu(params=imu.BMI088)
+    rows = _feed(cfg, st, (20.0, 0.0, -40.0), (0, 0, 0), n_ms=200)
+    lsb = 24.0 / 32768.0
+    assert rows[-1][2][0] == pytest.approx(20.0, abs=lsb) and rows[-1][2][2] == pytest.approx(-24.0)
+
+
+@pytest.mark.parametrize("params", [imu.MPU9250, imu.BMI088], ids=lambda p: p.name)
+def test_that_the_c_imu_equals_the_numpy_chain_on_a_wall_contact(params):
+    # the numpy chain (imu.firmware_samples) is what the detector's evidence runs on; the C one flies the trials
+    from sim_harness.sensors.contact import wall_contact
+
+    acc_true, _ = wall_contact(1.0, 0.005, 3.3, 30.0, n_ms=1100)
+    fw, _ = imu.firmware_samples(acc_true, np.zeros_like(acc_true), 10_000.0, params, None)
+    cfg, st = _imu(params=params)
+    _, lib = _c()
+    c = []
+    for k in range(1100):
+        for i in range(10):
+            lib.ffsimImuHw(st, cfg, list(acc_true[10 * k + i]), [0.0, 0.0, 0.0], 1e-4)
+        lib.ffsimImuSample(st, cfg)
+        c.append(st.acc_g[0])
+    # the C model latches the 1.6 kHz output on the plant step that crosses it (here 0.1 ms): within
+    # one LSB of its register away from the contact, a few mg on its steepest slope
+    assert np.abs(np.array(c) - fw[:, 0]).max() < (0.02 if params.acc_odr_hz > 1000 else 1e-9)
+
+
+def test_that_the_bmi088_passes_a_short_hit_stronger_than_the_mpu9250():
+    from sim_harness.sensors.contact import wall_contact
+
+    # the softest contact, 10.5 ms after its start (the detector's deadline, docs/detector.md)
+    acc_true, first = wall_contact(0.5, 0.02, 9.5, 45.0, n_ms=1100)
+    peaks = [-(imu.firmware_samples(acc_true, np.zeros_like(acc_true), 10_000.0, p, None)[0][first:first + 11, 0]
+               + 0.05).min() for p in (imu.MPU9250, imu.BMI088)]
+    assert peaks[1] > 1.3 * peaks[0]  # 145 Hz against 41 Hz hardware filtering
