@@ -28,6 +28,7 @@
 /* tick flags */
 #define FF_GOLDEN_TICK_SI 0x1u     /* convert si[] with ffAdapterSampleFromSi */
 #define FF_GOLDEN_TICK_RESET 0x2u  /* ffCoreReset before this tick */
+#define FF_GOLDEN_TICK_WATCH 0x4u  /* a 1 kHz sample for ffCoreWatch, not ffCoreStep: its answer in output word 0 */
 
 #define FF_GOLDEN_PARAM_WORDS 21u
 #define FF_GOLDEN_SI_WORDS 8u

@@ -64,6 +64,8 @@ typedef struct {
   uint32_t worstByPhase[FF_PHASE_COUNT];  /* ffCoreStep, by the phase it returned */
   char worstCoreVector[FF_GOLDEN_NAME_LEN + 1];
   uint32_t worstCoreTick;
+  uint32_t worstWatch;  /* ffCoreWatch, on the watch ticks */
+  uint32_t nWatch;
   ffTargetCalibration_t cal;
 } target_t;
 
@@ -229,6 +231,43 @@ static void targetCompareConfig(target_t *t, const uint8_t *got, const uint8_t *
 }
 
 /** Returns the number of ticks that matched, or -1 on a malformed file. */
+/* A 1 kHz watch sample: its answer in the first output word, the rest stay zero. */
+static void targetWatch(target_t *t, ffCore_t *core, const ffInput_t *in, ffOutput_t *out)
+{
+  uint32_t before = ffTargetClockNow();
+  out->phase = ffCoreWatch(core, in) ? 1u : 0u;
+  uint32_t after = ffTargetClockNow();
+  uint32_t insns = ffTargetClockToInsns(&t->cal, ffTargetClockElapsed(before, after));
+  t->worstWatch = (insns > t->worstWatch) ? insns : t->worstWatch;
+  t->nWatch++;
+}
+
+/* A 100 Hz step, timed alone and with its adapter conversion. */
+static void targetStep(target_t *t, ffCore_t *core, const ffInput_t *in, ffOutput_t *out, uint32_t flags,
+                       uint32_t adapterInsns, uint32_t i)
+{
+  uint32_t before = ffTargetClockNow();
+  ffCoreStep(core, in, out);
+  uint32_t after = ffTargetClockNow();
+  uint32_t coreInsns = ffTargetClockToInsns(&t->cal, ffTargetClockElapsed(before, after));
+  targetHistAdd(t->histCore, &t->nCore, coreInsns);
+  if (coreInsns > t->worstCore) {
+    t->worstCore = coreInsns;
+    memcpy(t->worstCoreVector, t->vectorName, sizeof t->worstCoreVector);
+    t->worstCoreTick = i;
+  }
+  if (out->phase < FF_PHASE_COUNT && coreInsns > t->worstByPhase[out->phase]) {
+    t->worstByPhase[out->phase] = coreInsns;
+  }
+  if (flags & FF_GOLDEN_TICK_SI) {
+    uint32_t both = adapterInsns + coreInsns;
+    targetHistAdd(t->histBoth, &t->nBoth, both);
+    if (both > t->worstBoth) {
+      t->worstBoth = both;
+    }
+  }
+}
+
 static long targetRunVector(target_t *t, uint32_t index, uint32_t *tickCountOut)
 {
   uint32_t magic = 0u;
@@ -314,25 +353,10 @@ static long targetRunVector(target_t *t, uint32_t index, uint32_t *tickCountOut)
 
     ffOutput_t out;
     memset(&out, 0, sizeof out);
-    uint32_t before = ffTargetClockNow();
-    ffCoreStep(&core, &in, &out);
-    uint32_t after = ffTargetClockNow();
-    uint32_t coreInsns = ffTargetClockToInsns(&t->cal, ffTargetClockElapsed(before, after));
-    targetHistAdd(t->histCore, &t->nCore, coreInsns);
-    if (coreInsns > t->worstCore) {
-      t->worstCore = coreInsns;
-      memcpy(t->worstCoreVector, t->vectorName, sizeof t->worstCoreVector);
-      t->worstCoreTick = i;
-    }
-    if (out.phase < FF_PHASE_COUNT && coreInsns > t->worstByPhase[out.phase]) {
-      t->worstByPhase[out.phase] = coreInsns;
-    }
-    if (flags & FF_GOLDEN_TICK_SI) {
-      uint32_t both = adapterInsns + coreInsns;
-      targetHistAdd(t->histBoth, &t->nBoth, both);
-      if (both > t->worstBoth) {
-        t->worstBoth = both;
-      }
+    if (flags & FF_GOLDEN_TICK_WATCH) {
+      targetWatch(t, &core, &in, &out);
+    } else {
+      targetStep(t, &core, &in, &out, flags, adapterInsns, i);
     }
 
     uint32_t gotOut[FF_GOLDEN_OUTPUT_WORDS];
@@ -466,6 +490,8 @@ int main(void)
     printf(" %s %lu", ffPhaseName(phase), (unsigned long)t->worstByPhase[phase]);
   }
   printf("\n");
+  printf("target-insns: ffCoreWatch worst %lu over %lu samples\n", (unsigned long)t->worstWatch,
+         (unsigned long)t->nWatch);
   printf("target-insns: ffAdapterSampleFromSi+ffCoreStep worst %lu median %lu over %lu ticks\n",
          (unsigned long)t->worstBoth, (unsigned long)targetHistMedian(t->histBoth, t->nBoth),
          (unsigned long)t->nBoth);

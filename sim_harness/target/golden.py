@@ -33,6 +33,7 @@ CONFIG_FROM_PARAMS = 0
 CONFIG_RAW = 1
 TICK_SI = 0x1
 TICK_RESET = 0x2
+TICK_WATCH = 0x4  # a 1 kHz sample for ffCoreWatch: its answer in output word 0, the rest zero
 SI_WORDS = 8
 INPUT_WORDS = 12
 OUTPUT_WORDS = 17
@@ -594,8 +595,52 @@ def _start_index(log: Any, t_s: np.ndarray) -> int:
 # expected outputs and the file
 
 
+def watched_vectors() -> list[Vector]:
+    """The firmware's 1 kHz path: every sample through ffCoreWatch, every 10th (with its tick and
+    the START on the first) through ffCoreStep too, on wall contacts through the IMU model (both
+    sensors), a saturated sample between steps, and noise that crosses the threshold now and then."""
+    from sim_harness.sensors.aggressive import FINE_HZ
+    from sim_harness.sensors.contact import wall_contact
+    from sim_harness.sensors.imu import IMUS, firmware_samples
+
+    def watched(name: str, acc: np.ndarray, sensor: int, impact_acc_g: float | None = None) -> Vector:
+        n = len(acc) - len(acc) % 10
+        rng = np.random.default_rng(len(name))
+        per = np.arange(n)
+        step = per % 10 == 9
+        # each sample twice where a step happens: the watch sees it first, as in the controller hook
+        order = np.repeat(per, np.where(step, 2, 1))
+        is_step = np.zeros(len(order), dtype=bool)
+        is_step[np.flatnonzero(np.diff(order) == 0) + 1] = True
+        tick = (order // 10 + 1).astype(np.uint32)
+        cmd = np.zeros(len(order), dtype=np.uint32)
+        cmd[np.flatnonzero(is_step)[0]] = CMD_START
+        gyro = rng.normal(0.0, 0.05, (n, 3))
+        params = _with_param(default_params(1), "sensor", float(sensor))
+        if impact_acc_g is not None:
+            params = _with_param(params, "impactAcc_g", impact_acc_g)
+        v = si_samples(name, acc[order], gyro[order], np.zeros(len(order)), np.full(len(order), -30.0), cmd,
+                       tick=tick, params=params)
+        v.flags[~is_step] |= TICK_WATCH
+        return v
+
+    out: list[Vector] = []
+    for sensor, sname in ((0, "mpu9250"), (1, "bmi088")):
+        for v0, dur, off in ((0.5, 0.02, 9.5), (4.0, 0.003, 3.0)):
+            true, _ = wall_contact(v0, dur, off, 45.0, n_ms=1100)
+            acc, _ = firmware_samples(true, np.zeros_like(true), FINE_HZ, IMUS[sname], np.random.default_rng(sensor))
+            out.append(watched(f"watch-{sname}-{v0:g}mps-{dur * 1e3:g}ms", acc, sensor))
+    rng = np.random.default_rng(5)
+    acc = np.tile([-0.05, 0.0, 1.15], (600, 1)) + rng.normal(0.0, 0.01, (600, 3))
+    acc[333] = (0.0, 0.0, 15.9995)  # saturated between two steps: only the watch sees it
+    out.append(watched("watch-clip-between-steps", acc, 0, impact_acc_g=16.0))
+    acc = np.tile([-0.05, 0.0, 1.15], (3000, 1)) + rng.normal(0.0, 0.3, (3000, 3))
+    out.append(watched("watch-noise-cut", acc, 0, impact_acc_g=1.0))
+    return out
+
+
 def all_vectors() -> list[Vector]:
-    return config_vectors() + scripted_vectors() + random_vectors() + trial_vectors()
+    return config_vectors() + scripted_vectors() + random_vectors() + trial_vectors() + watched_vectors()
 
 
 def expected_words(v: Vector) -> tuple[np.ndarray, np.ndarray]:
@@ -651,6 +696,10 @@ def expected_words(v: Vector) -> tuple[np.ndarray, np.ndarray]:
         else:
             _input_from_words(inp, v.raw[i])
             words[i, in0 : in0 + INPUT_WORDS] = v.raw[i]
+        if v.flags[i] & TICK_WATCH:
+            words[i, out0 : out0 + OUTPUT_WORDS] = 0
+            words[i, out0] = 1 if lib.ffCoreWatch(core, inp) else 0
+            continue
         lib.ffCoreStep(core, inp, out)
         words[i, out0 : out0 + OUTPUT_WORDS] = _output_words(out)
     return np.array(header, dtype=np.uint32), words

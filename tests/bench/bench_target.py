@@ -51,7 +51,7 @@ def main() -> int:
     print(f"worst tick as a share of the 168 MHz budget ({budget} cycles per 10 ms, ~1 insn/cycle): "
           f"{100.0 * run.core_worst / budget:.3f} % core, {100.0 * (run.both_worst or 0) / budget:.3f} % with adapter")
     for line in run.output.splitlines():
-        if "worst by phase" in line or "worst:" in line:
+        if "worst by phase" in line or "worst:" in line or "ffCoreWatch" in line:
             print(line.replace("target-insns: ", ""))
     return 0
 

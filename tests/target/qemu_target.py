@@ -45,6 +45,8 @@ class TargetRun:
     core_median: int | None
     both_worst: int | None
     both_median: int | None
+    watch_worst: int | None = None  # ffCoreWatch's worst instructions per 1 kHz sample
+    watch_samples: int | None = None
 
     def mismatches(self) -> list[str]:
         return [line for line in self.output.splitlines() if "MISMATCH" in line]
@@ -97,6 +99,8 @@ def parse_run(returncode: int, output: str) -> TargetRun:
         core_median=_int(r"ffCoreStep worst \d+ median (\d+)", output),
         both_worst=_int(r"ffAdapterSampleFromSi\+ffCoreStep worst (\d+) median", output),
         both_median=_int(r"ffAdapterSampleFromSi\+ffCoreStep worst \d+ median (\d+)", output),
+        watch_worst=_int(r"ffCoreWatch worst (\d+) over", output),
+        watch_samples=_int(r"ffCoreWatch worst \d+ over (\d+) samples", output),
     )
 
 

@@ -183,6 +183,7 @@ def test_that_the_golden_layout_matches_the_c_header() -> None:
         "FF_GOLDEN_CONFIG_RAW": golden.CONFIG_RAW,
         "FF_GOLDEN_TICK_SI": golden.TICK_SI,
         "FF_GOLDEN_TICK_RESET": golden.TICK_RESET,
+        "FF_GOLDEN_TICK_WATCH": golden.TICK_WATCH,
         "FF_GOLDEN_PARAM_WORDS": golden.PARAM_WORDS,
         "FF_GOLDEN_SI_WORDS": golden.SI_WORDS,
         "FF_GOLDEN_INPUT_WORDS": golden.INPUT_WORDS,
@@ -294,3 +295,15 @@ def test_that_the_golden_file_carries_no_stack_garbage_in_the_config_padding() -
         config = golden.expected_words(v)[0].tobytes()[start : start + size]
         padding = np.frombuffer(config, dtype=np.uint8)[~used]
         assert not padding.any(), v.name
+
+
+@needs_target
+def test_that_the_cut_watch_runs_bit_exact_on_every_watched_sample_within_200_instructions(
+        image: Path, golden_file: tuple[Path, dict[str, int]], vectors: list[golden.Vector]) -> None:
+    path, _ = golden_file
+    run = run_image(image, path)
+    assert run.mismatches() == []
+    watched = sum(int(np.count_nonzero(v.flags & golden.TICK_WATCH)) for v in vectors)
+    assert watched > 0 and run.watch_samples == watched
+    # 1,000 samples a second at 200 instructions: 0.12 % of the 168 MHz processor (138 measured)
+    assert run.watch_worst is not None and run.watch_worst <= 200, run.watch_worst
