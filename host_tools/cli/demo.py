@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
           f"{1 + int(round((sc.hover_s + sc.approach_s) * 100))}")
     for strategy in strategies:
         core = Core(CoreParams(strategy=strategy))
-        result = run_scripted(core.step, sc)
+        result = run_scripted(core.step, sc, watch=core.watch)
         print(f"\n[{strategy}]")
         print(f"  {'tick':>5} {'t [s]':>6}  {'phase':<9} {'theta [deg]':>11} {'rate [deg/s]':>12}  note")
         prev = None

@@ -129,8 +129,11 @@ class ScriptedRun:
     outputs: list  # the step function's outputs
 
 
-def run_scripted(step: Callable[..., object], sc: Scenario = Scenario(), first_tick: int = 1) -> ScriptedRun:
-    """Drive step(acc_g, gyro_dps, roll_deg, pitch_deg, tick, cmd) -> CoreOutput through the scenario."""
+def run_scripted(step: Callable[..., object], sc: Scenario = Scenario(), first_tick: int = 1,
+                 watch: Callable[..., bool] | None = None) -> ScriptedRun:
+    """Drive step(acc_g, gyro_dps, roll_deg, pitch_deg, tick, cmd) -> CoreOutput through the scenario;
+    with watch(acc_g, gyro_dps, roll_deg, pitch_deg) -> bool (the cut watch) on every 1 kHz sample,
+    the approach thrust stops on the sample it answers true, as the firmware's controller hook does."""
     rng = np.random.default_rng(sc.seed)
     fa = [Lpf2p(RAW_HZ, 30.0) for _ in range(3)]
     fg = [Lpf2p(RAW_HZ, 80.0) for _ in range(3)]
@@ -185,6 +188,8 @@ def run_scripted(step: Callable[..., object], sc: Scenario = Scenario(), first_t
                  for c in range(3)]
             w = [fg[c].apply(min(max(gyro_raw[c] + rng.normal(0.0, sig_g), -GYRO_CLIP_DPS), GYRO_CLIP_DPS))
                  for c in range(3)]
+            if watch is not None and watch(a, w, 0.0, 0.0):
+                thrust_on = False
             i_raw += 1
         # The estimator's Euler pitch folds at +-90 deg and the impact disturbs it: the core must not need it.
         est_pitch = max(-90.0, min(90.0, pitch_true))

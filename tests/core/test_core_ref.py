@@ -105,13 +105,15 @@ def test_that_the_pd_thrust_saturates_at_zero_and_at_the_maximum_in_c():
     assert _c_flap(CoreParams(), math.pi / 2, 30.0)[0] == 1.0  # 65535: full
 
 
+@pytest.mark.parametrize("watched", [False, True], ids=["100Hz", "watched"])
 @pytest.mark.parametrize("strategy", ["flip", "flip-and-flap"])
 @pytest.mark.parametrize("v0_mps", [1.0, 2.0, 3.0])
-def test_that_the_c_core_and_the_reference_go_through_the_same_phases(strategy, v0_mps):
+def test_that_the_c_core_and_the_reference_go_through_the_same_phases(strategy, v0_mps, watched):
     params = CoreParams(strategy=strategy)
     sc = scn.Scenario(v0_mps=v0_mps, seed=3)
-    c = scn.run_scripted(Core(params).step, sc)
-    r = scn.run_scripted(CoreRef(params).step, sc)
+    core, ref = Core(params), CoreRef(params)
+    c = scn.run_scripted(core.step, sc, watch=core.watch if watched else None)
+    r = scn.run_scripted(ref.step, sc, watch=ref.watch if watched else None)
     assert c.phase == r.phase
     th_c = np.array([o.theta_rad for o in c.outputs])
     th_r = np.array([o.theta_rad for o in r.outputs])
