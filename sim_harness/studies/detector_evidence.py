@@ -25,7 +25,7 @@ import numpy as np
 
 from sim_harness.core.binding import Core, CoreParams, make_samples, to_si
 from sim_harness.sensors import aggressive
-from sim_harness.sensors.contact import wall_contact
+from sim_harness.sensors.contact import CONTACT_AT_MS, wall_contact
 from sim_harness.sensors.imu import IMUS, ImuParams, firmware_samples
 
 SPEEDS_MPS = (0.5, 1.0, 2.0, 4.0)
@@ -108,6 +108,45 @@ def nominal_peaks(sensor: str, seed: int = 1) -> dict[str, float]:
     return out
 
 
+HELD_BACK_FLIGHT_G = 0.45  # the aggressive real flight not in the repository (issue 20): its peak statistic
+TRADE_THRESHOLDS_G = (0.6, 0.9, 1.15, 1.5)
+
+
+@dataclass(frozen=True)
+class Trade:
+    threshold_g: float
+    cut_ms: float  # the watch's latest cut after the softest contact's start [ms]
+    ticks_late: int  # the 100 Hz step's latest confirmation, in steps after the first holding the start
+
+
+def threshold_trade(sensor: str, thresholds=TRADE_THRESHOLDS_G, seed: int = 1) -> list[Trade]:
+    """The softest contact (0.5 m/s, 20 ms, 45 deg) at every offset, through the core with the watch at
+    each threshold: how late it is cut and confirmed (faster and shorter contacts come sooner)."""
+    imu = IMUS[sensor]
+    out = []
+    for thr in thresholds:
+        worst_ms, worst_ticks = 0.0, 0
+        rng = np.random.default_rng(seed)
+        for off in OFFSETS_MS:
+            true, first_ms = wall_contact(0.5, 0.02, float(off), 45.0, n_ms=1200)
+            acc, gyro = firmware_samples(true, np.zeros_like(true), aggressive.FINE_HZ, imu, rng)
+            n = len(acc) - len(acc) % 10
+            cmd = np.zeros(n, dtype=np.uint8)
+            cmd[9] = 1
+            tick = np.repeat(np.arange(1, n // 10 + 1, dtype=np.uint32), 10)
+            core = Core(CoreParams.for_sensor(sensor, approachDuration_s=60.0, impactAcc_g=thr))
+            res, cut = core.run_watched(make_samples(acc[:n], gyro[:n], np.zeros(n), np.zeros(n), tick=tick, cmd=cmd))
+            c = np.flatnonzero(cut)
+            step = np.flatnonzero(res["phase"] == 2)
+            if not len(c) or not len(step) or c[0] < first_ms:
+                raise RuntimeError(f"threshold {thr} g: the softest contact at +{off} ms was missed or cut early")
+            # read c closes millisecond c; the contact starts off ms into read CONTACT_AT_MS's
+            worst_ms = max(worst_ms, float(c[0] + 1 - (CONTACT_AT_MS + off)))
+            worst_ticks = max(worst_ticks, int(step[0] - first_ms // 10))
+        out.append(Trade(thr, worst_ms, worst_ticks))
+    return out
+
+
 def report(sensors=("mpu9250", "bmi088"), quick: bool = False) -> str:
     """The tables; quick: the contacts at their softest corner only (0.5 m/s, 20 ms, 45 deg, where
     the full grid's floor lies)."""
@@ -130,6 +169,12 @@ def report(sensors=("mpu9250", "bmi088"), quick: bool = False) -> str:
         lines.append(f"  hardest flight: {top.kind} at the {top.end} {top.bracket} end, {top.peak_g:.3f} g: "
                      f"margin {thr / top.peak_g:.2f}x; a 2.5x margin over it needs {2.5 * top.peak_g:.2f} g, "
                      f"{2.5 * top.peak_g / floor.floor_g:.2f}x the softest contact")
+        lines.append(f"  threshold trade (softest contact 0.5 m/s, 20 ms, 45 deg; margin over the held-back "
+                     f"flight's {HELD_BACK_FLIGHT_G} g and the nominal propeller strike):")
+        for t in threshold_trade(sensor):
+            lines.append(f"    {t.threshold_g:.2f} g: watch cuts by {t.cut_ms:4.1f} ms after the touch, the step "
+                         f"confirms {t.ticks_late} tick(s) after the first holding it; margins "
+                         f"{t.threshold_g / HELD_BACK_FLIGHT_G:.2f}x, {t.threshold_g / nominal['prop_strike']:.2f}x")
     return "\n".join(lines)
 
 

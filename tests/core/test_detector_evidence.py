@@ -65,3 +65,11 @@ def test_that_an_unknown_scenario_is_refused():
     with pytest.raises(ValueError, match="kind must be one of"):
         ag.flight("loop")
     assert math.isclose(ag.FINE_HZ, 10_000.0)
+
+
+def test_that_a_threshold_with_2_5x_over_the_held_back_flight_still_cuts_the_softest_contact_within_15_ms():
+    from sim_harness.studies.detector_evidence import HELD_BACK_FLIGHT_G, threshold_trade
+
+    low, high = threshold_trade("mpu9250", thresholds=(0.6, 2.5 * HELD_BACK_FLIGHT_G + 0.025))
+    assert low.ticks_late == 1 and low.cut_ms <= 11.0  # the default: confirmed within one tick
+    assert high.ticks_late == 2 and low.cut_ms < high.cut_ms <= 15.0  # one tick later, 3-4 ms of watch
