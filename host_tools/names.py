@@ -148,7 +148,7 @@ APP_PARAMS: tuple[Param, ...] = (
     Param("flipflap.thrust", "FLOAT", "N", "approachThrust_N", "approach total thrust (raw PWM by Foerster's map)"),
     Param("flipflap.duration", "FLOAT", "s", "approachDuration_s", "longest approach"),
     Param("flipflap.impactAcc", "FLOAT", "g", "impactAcc_g", "impact detector threshold"),
-    Param("flipflap.armDelay", "FLOAT", "s", "armDelay_s", "detector disarmed after start"),
+    Param("flipflap.armDelay", "FLOAT", "s", "armDelay_s", "below the duration; no longer disarms the detector"),
     Param("flipflap.kp", "FLOAT", "N/rad", "kp", "flap PD proportional gain"),
     Param("flipflap.kd", "FLOAT", "N s/rad", "kd", "flap PD derivative gain"),
     Param("flipflap.pdFullScale", "FLOAT", "N", "pdFullScale_N", "PD output for full thrust"),

@@ -62,7 +62,7 @@ class CoreParams:
     approachThrust_N: float = float(_D["approachThrust_N"])  # total rotor thrust, raw PWM via Foerster's map
     approachDuration_s: float = float(_D["approachDuration_s"])  # longest approach
     impactAcc_g: float = float(_D["impactAcc_g"])  # impact detector threshold
-    armDelay_s: float = float(_D["armDelay_s"])  # detector disarmed after start
+    armDelay_s: float = float(_D["armDelay_s"])  # below approachDuration_s; no longer disarms the detector
     kp: float = float(_D["kp"])  # PD proportional gain [N/rad]
     kd: float = float(_D["kd"])  # PD derivative gain [N s/rad]
     pdFullScale_N: float = float(_D["pdFullScale_N"])  # PD output mapped to full flap thrust

@@ -21,7 +21,7 @@ typedef struct {
   float approachThrust_N;    /* total thrust of the four rotors during the approach [N] */
   float approachDuration_s;  /* approach longer than this aborts [s] */
   float impactAcc_g;         /* impact detector threshold [g] */
-  float armDelay_s;          /* detector disarmed for this long after start [s] */
+  float armDelay_s;          /* below approachDuration_s; no longer disarms the detector (docs/detector.md) [s] */
   float kp;                  /* PD proportional gain, paper units [N/rad] */
   float kd;                  /* PD derivative gain, paper units [N s/rad] */
   float pdFullScale_N;       /* PD output mapped to full flap thrust [N] */

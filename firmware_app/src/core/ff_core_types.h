@@ -92,7 +92,7 @@ typedef struct {
   int32_t approachPitchQ16;   /* Q16.16 deg, nose-down pitch flown into the wall, >= 0 */
   uint32_t approachTicks;     /* ticks, approach longer than this aborts, >= 1 */
   int32_t impactAccQ16;       /* Q16.16 g, impact detector threshold */
-  uint32_t armTicks;          /* ticks, detector disarmed after start, < approachTicks */
+  uint32_t armTicks;          /* ticks, < approachTicks; no longer disarms the detector (ff_core.h) */
   int32_t kpQ16;              /* Q16.16 N/rad, PD proportional gain */
   int32_t kdQ16;              /* Q16.16 N s/rad, PD derivative gain */
   int32_t pdFullScaleQ16;     /* Q16.16 N, PD output mapped to flapThrustMax */
