@@ -16,6 +16,7 @@ import math
 from host_tools.cli.log import load_logs
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import jsonable
+from host_tools.names import SENSORS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,18 +26,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object (a list of them for several logs)")
     parser.add_argument("--ignore-crc", action="store_true", help="read uSD logs whose CRC does not match")
+    parser.add_argument("--sensor", default=SENSORS[0],
+                        help=f"the IMU that flew it: {' | '.join(SENSORS)} (its clip levels and default threshold; "
+                             f"default {SENSORS[0]})")
 
 
 def run(args: argparse.Namespace) -> int:
     from sim_harness.core.binding import param_ranges
     from sim_harness.core.replay import replay_log
 
+    if args.sensor not in SENSORS:
+        raise UsageError(f"--sensor {args.sensor!r} unknown: allowed {', '.join(SENSORS)}")
     if args.impact_acc is not None:
         lo, hi, unit = param_ranges()["impactAcc_g"]
         if not (math.isfinite(args.impact_acc) and lo <= args.impact_acc <= hi):
             raise UsageError(f"--impact-acc {args.impact_acc:g} out of range: allowed {lo:g} .. {hi:g} {unit}")
     logs = load_logs(args.files, args.ignore_crc, "flipflap replay")
-    results = [(path, replay_log(log, impact_acc_g=args.impact_acc, source=path))
+    results = [(path, replay_log(log, impact_acc_g=args.impact_acc, source=path, sensor=args.sensor))
                for path, log in zip(args.files, logs)]
     if args.json:
         docs = [{"log": path, **r.to_json()} for path, r in results]

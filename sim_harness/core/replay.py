@@ -73,9 +73,9 @@ class ReplayResult:
         }
 
 
-def replay_params(impact_acc_g: float | None = None) -> CoreParams:
-    """The defaults, armed at once and for as long as the core allows."""
-    p = dataclasses.replace(CoreParams(), armDelay_s=0.0, approachDuration_s=60.0)
+def replay_params(impact_acc_g: float | None = None, sensor: str = "mpu9250") -> CoreParams:
+    """That sensor's defaults (clip levels, threshold), armed for as long as the core allows."""
+    p = CoreParams.for_sensor(sensor, armDelay_s=0.0, approachDuration_s=60.0)
     return p if impact_acc_g is None else dataclasses.replace(p, impactAcc_g=impact_acc_g)
 
 
@@ -109,9 +109,10 @@ def _attitude(log: FlightLog, t: np.ndarray, name: str) -> np.ndarray:
 
 
 def replay_log(log: FlightLog, impact_acc_g: float | None = None, until_s: float | None = None,
-               source: str = "log") -> ReplayResult:
-    """Run the log through the core; until_s: stop that long after the log's first IMU tick."""
-    params = replay_params(impact_acc_g)
+               source: str = "log", sensor: str = "mpu9250") -> ReplayResult:
+    """Run the log through the core; until_s: stop that long after the log's first IMU tick; sensor:
+    the IMU that flew it (host_tools.names.SENSORS), for its clip levels and default threshold."""
+    params = replay_params(impact_acc_g, sensor)
     core = Core(params)
     t, acc, gyro = _imu_ticks(log, source)
     if until_s is not None:

@@ -47,3 +47,9 @@ def test_that_log30s_largest_deceleration_is_its_landing_on_the_floor():
     # the vertical landing is the only part of log30 closer to the threshold than 3x
     assert whole.peak_t_s - t0 > LOG30_LANDING_S
     assert whole.peak_statistic_g > 3 * replay_log(log, until_s=LOG30_LANDING_S).peak_statistic_g
+
+
+def test_that_a_bmi088_replay_judges_with_its_own_threshold_and_clip_levels():
+    r = replay_log(_log("log05"), source="log05", sensor="bmi088")
+    assert r.threshold_g == 0.9 and r.detections_s == () and r.watch_detections_s == ()
+    assert r.watch_margin >= 3.0
