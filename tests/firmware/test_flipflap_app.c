@@ -896,8 +896,35 @@ typedef struct {
   void (*fn)(void);
 } testCase_t;
 
+/* The cut watch: a hit between two core ticks stops the motors on its own
+ * stabilizer step; the core confirms it at its next tick. */
+static void test_that_a_hit_between_core_ticks_stops_the_motors_on_its_own_step(void)
+{
+  boot();
+  startManeuver();
+  fakeRunMs(200);
+  while ((fake.step + 1u) % 10u != 3u) {  /* the next step is 3 after a core tick */
+    fakeRunMs(1);
+  }
+  CHECK(phase() == FF_PHASE_APPROACH);
+  CHECK(fake.control.controlMode == controlModeLegacy);
+  fake.sensors.acc.x = -4.0f;
+  fakeRunMs(1);
+  fake.sensors.acc.x = 0.0f;
+  CHECK(phase() == FF_PHASE_APPROACH); /* no core tick yet */
+  CHECK(fake.control.controlMode == controlModeForce);
+  for (int i = 0; i < STABILIZER_NR_OF_MOTORS; i++) {
+    CHECK(fake.control.normalizedForces[i] == 0.0f);
+  }
+  fakeRunMs(6);
+  CHECK(phase() == FF_PHASE_APPROACH && fake.control.controlMode == controlModeForce); /* still cut */
+  fakeRunMs(1); /* the tick: the core confirms */
+  CHECK(phase() == FF_PHASE_IMPACT);
+}
+
 #define TEST(fn) { #fn, fn }
 static const testCase_t tests[] = {
+  TEST(test_that_a_hit_between_core_ticks_stops_the_motors_on_its_own_step),
   TEST(test_that_an_out_of_range_param_is_refused_and_the_last_valid_value_stays),
   TEST(test_that_nan_and_infinite_params_are_refused),
   TEST(test_that_a_param_refused_by_a_cross_check_is_put_back),
