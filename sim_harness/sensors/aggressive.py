@@ -56,8 +56,10 @@ class Vehicle:
     # battery below it, the leg shifts the CoM: within 10 mm on each axis (the frame is 29 mm tall).
     imu_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.005)
     # Rotor drag f = -c v along the rotor plane, c per unit mass [1/s] at hover thrust, growing as
-    # sqrt(thrust): unmeasured on this vehicle; 0.1-0.4 1/s brackets linear rotor drag of nano
-    # quadrotors (Foerster 2015 identified about 0.25 1/s on the bare Crazyflie 2.0).
+    # sqrt(thrust) (with the summed rotor speed): unmeasured on this vehicle. Foerster 2015's drag
+    # matrix, -9.1785e-7 kg/rad times the summed rotor speed, at about 2,000 rad/s per rotor in hover
+    # (not measured here) gives 7.3e-3 kg/s: 0.27 1/s on the bare 27 g vehicle, 0.17 1/s on the
+    # 42 g one; bracketed 0.1-0.4 1/s.
     rotor_drag_per_s: float = 0.25
     # Body drag 1/2 rho Cd A v|v|: Cd A unmeasured; a bluff body (Cd 1-1.2) of the frame's 92 x 30 mm
     # side plus battery and leg: 0.002-0.005 m^2.
