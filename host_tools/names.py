@@ -31,6 +31,7 @@ ABORT_REASONS: tuple[str, ...] = (
 )
 
 STRATEGIES: tuple[str, ...] = ("flip", "flip-and-flap")  # ffStrategy_t order
+SENSORS: tuple[str, ...] = ("mpu9250", "bmi088")  # ffSensor_t order: the CF2.0's and the CF2.1's IMU
 
 # A trial's outcome: the one vocabulary of `sim`, `sweep`, `analyze` and every plot title.
 # The simulation judges the plant's truth (sim_harness/trial/outcome.py); a flight log is
@@ -180,7 +181,7 @@ APP_PARAMS: tuple[Param, ...] = (
     Param("flipflap.thrust", "FLOAT", "N", "approachThrust_N", "approach total thrust (raw PWM by Foerster's map)"),
     Param("flipflap.duration", "FLOAT", "s", "approachDuration_s", "longest approach"),
     Param("flipflap.impactAcc", "FLOAT", "g", "impactAcc_g", "impact detector threshold"),
-    Param("flipflap.armDelay", "FLOAT", "s", "armDelay_s", "detector disarmed after start"),
+    Param("flipflap.armDelay", "FLOAT", "s", "armDelay_s", "below the duration; no longer disarms the detector"),
     Param("flipflap.kp", "FLOAT", "N/rad", "kp", "flap PD proportional gain"),
     Param("flipflap.kd", "FLOAT", "N s/rad", "kd", "flap PD derivative gain"),
     Param("flipflap.pdFullScale", "FLOAT", "N", "pdFullScale_N", "PD output for full thrust"),

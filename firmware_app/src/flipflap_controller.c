@@ -361,7 +361,15 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
   if (flipflapControllerFreeFall(sensors) && !stopLatched) {
     flipflapControllerLatchStop(FLIPFLAP_CAUSE_FREE_FALL);
   }
-  // ---- per-sample hook: the 1 kHz cut watch of the core goes here ----
+  // The cut watch: the detector on every 1 kHz sample cuts the motors on the
+  // sample that shows the hit; the core confirms it at its next tick.
+  bool watchCut = false;
+  if (active) {
+    ffInput_t watchIn;
+    (void)ffAdapterSampleFromSi(sensors->acc.axis, sensors->gyro.axis, state->attitude.roll,
+                                state->attitude.pitch, 0u, FF_CMD_NONE, &watchIn);
+    watchCut = ffCoreWatch(&core, &watchIn);
+  }
 
   if (RATE_DO_EXECUTE(RATE_100_HZ, stabilizerStep)) {
     flipflapControllerTick(sensors, state, stabilizerStep);
@@ -387,7 +395,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
     // A missed wall ends level and powered, never motors off in the air.
     drive = FLIPFLAP_DRIVE_LEVEL;
   }
-  if (refused || stopLatched) {
+  if (refused || stopLatched || watchCut) {
     drive = FLIPFLAP_DRIVE_OFF;
   }
   switch (drive) {

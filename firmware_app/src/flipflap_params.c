@@ -154,7 +154,8 @@ uint8_t flipflapParamsSensor(void)
 void flipflapParamsDefault(ffParams_t *params)
 {
   ffAdapterParamsDefault(params);
-  params->sensor = flipflapParamsSensor();
+  // The sensor and its detector default (impactAcc), docs/detector.md.
+  ffAdapterParamsSetSensor(params, flipflapParamsSensor());
   params->approachDuration_s = FLIPFLAP_PARAMS_APPROACH_DEFAULT_S;
 }
 

@@ -3,7 +3,8 @@
 Runs each log's IMU through the C core as the firmware would (sim_harness.core.replay: every 10th
 logged filtered sample, the real time between them, the approach armed over the whole log and
 restarted after each ending) and reports every detection and the margin: the threshold over the
-largest detector signal (deceleration along body x) while armed.
+largest detector signal (deceleration along body x) while armed; then the same for the cut watch
+on every logged sample (the 1 kHz false-cut margin).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--impact-acc {args.impact_acc:g} out of range: allowed {lo:g} .. {hi:g} {unit}")
     vehicle = load_vehicle(args.vehicle)
     logs = load_logs(args.files, args.ignore_crc, "flipflap replay")
-    results = [(path, replay_log(log, impact_acc_g=args.impact_acc, source=path))
+    results = [(path, replay_log(log, impact_acc_g=args.impact_acc, source=path, sensor=vehicle.imu.model))
                for path, log in zip(args.files, logs)]
     evidence = [imu_evidence(log, path) for path, log in zip(args.files, logs)]
     if args.json:
@@ -59,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
               f"{r.threshold_g:.3f} g: margin {r.margin:.2f}x over {r.armed_s:.1f} s armed")
         for t in r.detections_s:
             print(f"  detection at t = {t:.3f} s")
+        w = f"{len(r.watch_detections_s)} cut(s)" if r.watch_detections_s else "no cut"
+        print(f"  cut watch (every sample): {w}; peak {r.watch_peak_statistic_g:.3f} g at t = "
+              f"{r.watch_peak_t_s:.3f} s: margin {r.watch_margin:.2f}x")
         for t, reason in r.aborts:
             if reason != "approach_timeout":
                 print(f"  ended at t = {t:.3f} s: {reason} (restarted)")

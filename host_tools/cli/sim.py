@@ -107,6 +107,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the thigh's axial damper [N s/m], with --thigh-k (default 0; Table IV: 0, 0.4, 0.8)")
     parser.add_argument("--duration", type=float, default=d.duration_s,
                         help=f"simulated time [s] (default {d.duration_s:g})")
+    parser.add_argument("--no-cut-watch", dest="cut_watch", action="store_false",
+                        help="cut the motors at the 100 Hz core's tick only, not on the 1 kHz sample the cut "
+                             "watch detects the hit on (default: the watch, as the firmware)")
     parser.add_argument("--seed", type=int, default=0, help="RNG seed (IMU noise and bias)")
     parser.add_argument("-o", "--out", default=None,
                         help="output folder (recordings and plots), created when missing; none: nothing written")
@@ -150,7 +153,7 @@ def _build_configs(args: argparse.Namespace):
         v0 = planned.normal_speed_mps
     elif args.distance is not None:
         raise UsageError("--distance belongs to --approach paper")
-    core = CoreParams(**core_kw)
+    core = CoreParams.for_sensor(load_vehicle(args.vehicle).imu.model, **core_kw)
     config_from_params(core)  # one line naming a bad gain, before anything runs
     vehicle = vehicle_overrides(args.vehicle, core.approachThrust_N, args.thrust_map)
     configs = []
@@ -161,7 +164,7 @@ def _build_configs(args: argparse.Namespace):
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, duration_s=args.duration,
             contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
             body_contact=args.body_contact, magnet_peel=args.magnet_peel, magnet_falloff_m=args.magnet_falloff,
-            thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b,
+            thigh_k_N_per_m=args.thigh_k, thigh_b_Ns_per_m=args.thigh_b, cut_watch=args.cut_watch,
             **{**vehicle, **_explicit(args)},
         )
         cfg.validate()

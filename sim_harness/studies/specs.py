@@ -104,18 +104,20 @@ def trial_config(spec: TrialSpec) -> TrialConfig:
     # Imported here: the binding compiles the core at first import, which the test doubles never need.
     from sim_harness.core.binding import CoreParams, lib
 
-    if _BASE_CORE is None:
-        _BASE_CORE = CoreParams()
+    profile = load_vehicle(spec.vehicle)
+    if _BASE_CORE is None or _BASE_CORE.sensor != profile.imu.model:
+        _BASE_CORE = CoreParams.for_sensor(profile.imu.model)
     p = spec.point
     changes: dict[str, Any] = {"strategy": p.strategy, "kp": p.kp, "kd": p.kd}
     if p.impact_acc_g is not None:
         changes["impactAcc_g"] = p.impact_acc_g
     core = dataclasses.replace(_BASE_CORE, **changes)
-    vehicle = trial_overrides(load_vehicle(spec.vehicle), float(lib.ffAdapterThrustCommandFromN(core.approachThrust_N)),
+    vehicle = trial_overrides(profile, float(lib.ffAdapterThrustCommandFromN(core.approachThrust_N)),
                               resolve_thrust_map(TrialConfig.thrust_map))
     return TrialConfig(
         vehicle=spec.vehicle,
         airframe=vehicle["airframe"],
+        sensor=vehicle["sensor"],
         model=p.model,
         strategy=p.strategy,
         v0_mps=spec.v0_mps,

@@ -97,6 +97,7 @@ class RawRun:
     params: np.ndarray
     v_normal_mps: float
     impact: dict | None = None  # run_multilink_raw: _impact_state
+    cut_t_s: float = -1.0  # when the cut watch cut the motors, -1 if it did not
 
 
 def trial_airframe(name: str, leg_stiffness_scale: float, adhesion_N: float, contact_law: str,
@@ -138,10 +139,13 @@ def _cfg_airframe(cfg: "TrialConfig") -> Airframe:
 
 
 def _imu_config(seed: int, bias_scale: float, noise_scale: float,
-                vehicle: str) -> tuple[np.random.Generator, object]:
-    """The trial's RNG and its vehicle's IMU's C config (biases are the RNG's first draws, so a seed fixes them)."""
+                vehicle: str, sensor: str) -> tuple[np.random.Generator, object]:
+    """The trial's RNG and its IMU's C config (biases are the RNG's first draws, so a seed fixes them):
+    the vehicle's IMU, or the named sensor's datasheet model where the trial flies another IMU."""
     rng = np.random.default_rng(seed)
     ip = imu_params(load_vehicle(vehicle))
+    if ip.name != sensor:
+        ip = imu_model.IMUS[sensor]
     acc_b, gyro_b = imu_model.draw_biases(ip, rng, bias_scale)
     imu_cfg = ffi.new("ffsimImuConfig_t *")
     imu_model.fill_c_config(imu_cfg, ip, acc_b, gyro_b, noise_scale)
@@ -157,10 +161,10 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
     v_n = cfg.v0_mps
     q0, qd0 = ml.initial_state(pv, -math.radians(cfg.impact_pitch_deg), v_n, v_n * cfg.approach_s)
     # The core flies the trial's impact pitch (one knob for the setpoint and the starting attitude).
-    core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg)
+    core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg, sensor=cfg.sensor)
     core = Core(core_params)
 
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle, cfg.sensor)
 
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     loop_cfg.dtCoarse_s, loop_cfg.dtFine_s = dt_coarse_s, dt_fine_s
@@ -186,6 +190,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
     loop_cfg.dragC_kgpm = drag_N / speed**2
     loop_cfg.energyTol_J = ENERGY_TOL_J
     loop_cfg.energyTolRel = ENERGY_TOL_REL
+    loop_cfg.cutWatch = int(cfg.cut_watch)
 
     p_c = ffi.new("double[]", p.tolist())
     sim = ffi.new("ffsimLoop_t *")
@@ -209,7 +214,7 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
         peak_demand_N=float(sim.peakDemand_N), rotor_work_after_contact_J=float(sim.rotorWorkAfterContact_J),
         contact_t_s=cfg.approach_s, airframe=af, params=p, v_normal_mps=v_n,
         steps=(int(sim.fineSteps), int(sim.coarseSteps)),
-        impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None,
+        impact=_impact_state(sim, pv, af) if sim.firstCatch_s >= 0 else None, cut_t_s=float(sim.cutT_s),
     )
 
 
@@ -354,6 +359,8 @@ def _metrics(raw: RawRun, lib, t, R, C) -> dict:
         "contact_t_s": raw.first_catch_t_s if raw.first_catch_t_s >= 0 else None,
         "impact_detect_t_s": detect_t,
         "impact_detect_delay_s": (detect_t - raw.first_catch_t_s) if (detect_t is not None and raw.first_catch_t_s >= 0) else None,
+        # The motors' cut after the first touch: the watch's millisecond, else the core's impact tick.
+        "motor_cut_delay_s": _cut_delay(raw, detect_t),
         "catches": raw.catches,
         "plant_steps_fine": raw.steps[0],
         "plant_steps_coarse": raw.steps[1],
@@ -365,6 +372,11 @@ def _metrics(raw: RawRun, lib, t, R, C) -> dict:
         "core_final_phase": PHASES[int(C("PHASE")[-1])],
         **(raw.impact or {}),
     }
+
+
+def _cut_delay(raw: RawRun, detect_t_s: float | None) -> float | None:
+    cut = raw.cut_t_s if raw.cut_t_s >= 0 else detect_t_s
+    return cut - raw.first_catch_t_s if (cut is not None and raw.first_catch_t_s >= 0) else None
 
 
 def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
@@ -390,11 +402,13 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
     fp = FlipParams(v0_mps=cfg.v0_mps, theta0_rad=math.radians(90.0 - cfg.impact_pitch_deg),
                     k_k_Npm=k * s, b_k_Nspm=b * s)
     af = _cfg_airframe(cfg)
-    core = Core(replace(cfg.core, strategy=cfg.strategy))
-    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
+    core = Core(replace(cfg.core, strategy=cfg.strategy, sensor=cfg.sensor))
+    rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle, cfg.sensor)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
+    loop_cfg.cutWatch = int(cfg.cut_watch)
     sim = ffi.new("ffsimSimpLoop_t *")
+    sim.cutT_s = -1.0
     pitch0 = -math.radians(cfg.impact_pitch_deg)
     lib.ffsimImuInit(ffi.addressof(sim, "imu"), imu_cfg, int(rng.integers(1, 2**63 - 1)), pitch0)
     sim.plantParams = [fp.m_c_kg, fp.L0_m, fp.k_k_Npm, fp.b_k_Nspm, fp.g_mps2, fp.I_yy_kgm2]
@@ -416,7 +430,7 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
         peak_demand_N=float(rec[:, lib.FFSIM_R_DEMAND].max()) if rec.size else 0.0,
         rotor_work_after_contact_J=float(sim.x[5]),  # the plant integrates the thrust's work from contact
         contact_t_s=cfg.approach_s, airframe=af, params=np.array(list(sim.plantParams)), v_normal_mps=cfg.v0_mps,
-        steps=(0, int(ran) * 10 * 10),
+        steps=(0, int(ran) * 10 * 10), cut_t_s=float(sim.cutT_s),
     )
 
 

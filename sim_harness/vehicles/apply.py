@@ -27,6 +27,7 @@ def trial_overrides(p: VehicleProfile, approach_cmd: float, thrust_map: str) -> 
         "airframe": p.airframe.chain,
         "motor_tau_up_s": p.motors.tau_up_s,
         "motor_tau_down_s": p.motors.tau_down_s,
+        "sensor": p.imu.model,
         "thrust_scale": raw_thrust_scale(p, approach_cmd) if thrust_map == "foerster" else 1.0,
     }
 
@@ -54,4 +55,5 @@ def imu_params(p: VehicleProfile) -> ImuParams:
         acc_clip_g=i.acc_range_g, gyro_clip_dps=i.gyro_range_dps,
         acc_noise_density_g=i.acc_noise_density_g_per_rthz, gyro_noise_density_dps=i.gyro_noise_density_dps_per_rthz,
         acc_bias_sigma_g=i.acc_bias_sigma_g, gyro_bias_sigma_dps=i.gyro_bias_sigma_dps,
+        acc_odr_hz=i.acc_odr_hz, name=i.model,
     )

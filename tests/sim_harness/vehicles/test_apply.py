@@ -23,7 +23,7 @@ def test_that_cf20_sets_the_trial_defaults_so_the_default_vehicle_changes_nothin
     for thrust_map in ("foerster", "linear"):
         over = trial_overrides(p, 54000.0, thrust_map)
         assert over == {"airframe": DEFAULTS["airframe"], "motor_tau_up_s": DEFAULTS["motor_tau_up_s"],
-                        "motor_tau_down_s": DEFAULTS["motor_tau_down_s"], "thrust_scale": 1.0}
+                        "motor_tau_down_s": DEFAULTS["motor_tau_down_s"], "sensor": "mpu9250", "thrust_scale": 1.0}
     assert imu_params(p) == ImuParams()
     assert DEFAULTS["vehicle"] == "cf20"
 
