@@ -1158,23 +1158,23 @@ static void test_that_a_hit_between_core_ticks_stops_the_motors_on_its_own_step(
 {
   boot();
   startManeuver();
-  fakeRunMs(200);
-  while ((fake.step + 1u) % 10u != 3u) {  /* the next step is 3 after a core tick */
-    fakeRunMs(1);
+  modelRunMs(200);
+  while ((model.step + 1u) % 10u != 3u) {  /* the next step is 3 after a core tick */
+    modelRunMs(1);
   }
   CHECK(phase() == FF_PHASE_APPROACH);
-  CHECK(fake.control.controlMode == controlModeLegacy);
-  fake.sensors.acc.x = -4.0f;
-  fakeRunMs(1);
-  fake.sensors.acc.x = 0.0f;
+  CHECK(model.control.controlMode == controlModeLegacy);
+  model.sensors.acc.x = -4.0f;
+  modelRunMs(1);
+  model.sensors.acc.x = 0.0f;
   CHECK(phase() == FF_PHASE_APPROACH); /* no core tick yet */
-  CHECK(fake.control.controlMode == controlModeForce);
+  CHECK(model.control.controlMode == controlModeForce);
   for (int i = 0; i < STABILIZER_NR_OF_MOTORS; i++) {
-    CHECK(fake.control.normalizedForces[i] == 0.0f);
+    CHECK(model.control.normalizedForces[i] == 0.0f);
   }
-  fakeRunMs(6);
-  CHECK(phase() == FF_PHASE_APPROACH && fake.control.controlMode == controlModeForce); /* still cut */
-  fakeRunMs(1); /* the tick: the core confirms */
+  modelRunMs(6);
+  CHECK(phase() == FF_PHASE_APPROACH && model.control.controlMode == controlModeForce); /* still cut */
+  modelRunMs(1); /* the tick: the core confirms */
   CHECK(phase() == FF_PHASE_IMPACT);
 }
 
