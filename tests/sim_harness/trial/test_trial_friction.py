@@ -71,8 +71,9 @@ def test_that_a_weak_friction_lets_the_perched_vehicle_slide_down_the_wall():
     assert res.config.foot_mu == 0.3
 
 
-#: Issue 21's friction figures were taken with the old single 50 ms motor lag: the same here.
-ISSUE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05)
+#: Issue 21's friction figures were taken with the old single 50 ms motor lag and the 100 Hz cut
+#: (before the 1 kHz cut watch): the same here.
+ISSUE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05, cut_watch=False)
 
 
 def test_that_the_catch_skids_below_the_friction_it_needs_and_the_flip_changes():
