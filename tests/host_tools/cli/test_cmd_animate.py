@@ -10,7 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-pytest.importorskip("sim_harness.core._ffcore", reason="the cffi extension cannot be built (no C compiler)")
+from core_support import require_core
+
+require_core()
 
 from host_tools.cli.commands import main  # noqa: E402
 from host_tools.logs.logio import read_log, write_recording  # noqa: E402

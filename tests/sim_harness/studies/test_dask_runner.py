@@ -110,7 +110,7 @@ def test_that_killing_a_worker_mid_sweep_still_completes_with_every_trial_once(
 
 
 def test_that_ctrl_c_of_the_client_keeps_what_finished_and_a_rerun_resumes(
-        tmp_path: Path, scheduler: str, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, scheduler: str, monkeypatch: pytest.MonkeyPatch, ctrl_c: None) -> None:
     monkeypatch.setenv("FLIPFLAP_TEST_CLIENT_PID", str(os.getpid()))
     # The running cluster's workers started before the variable was set: start a cluster that has it.
     # 120 trials in chunks of 10, 8 in flight: point 10 goes out only after 3 chunks came back.

@@ -118,7 +118,7 @@ def test_that_a_rerun_with_a_different_grid_is_refused_before_any_trial(tmp_path
     assert double.CALLS == []
 
 
-def test_that_ctrl_c_keeps_every_finished_trial_and_a_rerun_completes(tmp_path: Path) -> None:
+def test_that_ctrl_c_keeps_every_finished_trial_and_a_rerun_completes(tmp_path: Path, ctrl_c: None) -> None:
     plan = small_plan(trials=3)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(plan, tmp_path, jobs=1, trial_fn=double.interrupting_trial, progress=False)
@@ -133,7 +133,7 @@ def test_that_ctrl_c_keeps_every_finished_trial_and_a_rerun_completes(tmp_path: 
     assert all(_same(r, ref[_key(r)]) for r in done.rows)
 
 
-def test_that_ctrl_c_in_a_parallel_sweep_keeps_the_finished_trials(tmp_path: Path) -> None:
+def test_that_ctrl_c_in_a_parallel_sweep_keeps_the_finished_trials(tmp_path: Path, ctrl_c: None) -> None:
     plan = small_plan(trials=3)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(plan, tmp_path, jobs=2, trial_fn=double.interrupting_trial, progress=False)

@@ -66,7 +66,10 @@ def test_that_ctrl_c_on_the_command_keeps_finished_trials_and_a_rerun_resumes(tm
     out = tmp_path / "sweep"
     argv = [sys.executable, "-m", "host_tools.cli.commands", "sweep", "--speeds", "1,2", "--walls", "0",
             "--trials", "10", "--jobs", "2", "--out", str(out), "--plots", "none", "--no-progress"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    from ctrl_c import child_hears_ctrl_c
+
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=child_hears_ctrl_c)
     csv_path = out / sweep.TRIALS_CSV
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:

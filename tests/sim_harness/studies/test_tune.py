@@ -97,7 +97,7 @@ def test_that_tune_says_plainly_when_nothing_met_the_target() -> None:
     assert "nothing met the target" in text and "least bad" in text and "margin" not in text
 
 
-def test_that_an_interrupted_tune_keeps_its_trials_and_a_rerun_resumes(tmp_path: Path) -> None:
+def test_that_an_interrupted_tune_keeps_its_trials_and_a_rerun_resumes(tmp_path: Path, ctrl_c: None) -> None:
     with pytest.raises(KeyboardInterrupt):
         tune(_plan(), jobs=1, trial_fn=double.interrupting_trial, progress=False, out_dir=tmp_path)
     kept = read_trials(tmp_path / TUNE_TRIALS_CSV)

@@ -8,7 +8,9 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("sim_harness.core._ffcore", reason="the cffi extension cannot be built (no C compiler)")
+from core_support import require_core
+
+require_core()
 
 from sim_harness.core.binding import CoreParams  # noqa: E402
 from sim_harness.trial.run import TrialConfig, run_trial  # noqa: E402
