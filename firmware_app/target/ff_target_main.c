@@ -27,16 +27,21 @@
 #define TARGET_MAX_CONFIG_FIELDS 64u
 #define TARGET_MAX_CONFIG_BYTES 1024u
 
-static const char *const inputNames[FF_GOLDEN_INPUT_WORDS] = {
+/* Unsized, then checked: a word added to the file without a name fails the build. */
+static const char *const inputNames[] = {
   "in.accQ16[0]", "in.accQ16[1]", "in.accQ16[2]", "in.gyroQ16[0]", "in.gyroQ16[1]",
-  "in.gyroQ16[2]", "in.rollQ16", "in.pitchQ16", "in.tick", "in.cmd", "in.valid",
+  "in.gyroQ16[2]", "in.rollQ16", "in.pitchQ16", "in.tick", "in.cmd", "in.valid", "in.dtUs",
 };
 
-static const char *const outputNames[FF_GOLDEN_OUTPUT_WORDS] = {
+static const char *const outputNames[] = {
   "phase", "mode", "abortReason", "setpointPitchQ16", "setpointThrust",
   "motorRatio[0]", "motorRatio[1]", "motorRatio[2]", "motorRatio[3]", "flapThrust",
   "impactTick", "detectQ16", "thetaQ16", "thetaRateQ16", "pitchQ16", "pTermQ16", "dTermQ16",
 };
+_Static_assert(sizeof inputNames / sizeof inputNames[0] == FF_GOLDEN_INPUT_WORDS,
+               "one name per input word");
+_Static_assert(sizeof outputNames / sizeof outputNames[0] == FF_GOLDEN_OUTPUT_WORDS,
+               "one name per output word");
 
 typedef struct {
   char name[FF_GOLDEN_FIELD_NAME_LEN + 1];

@@ -97,6 +97,40 @@ def test_that_a_changed_output_field_is_named_by_vector_tick_and_field(image: Pa
     assert (run.ticks_matched, run.ticks_total) == (total - 1, total)
 
 
+def _corrupt_each_word(path: Path, v: golden.Vector, first_word: int, names: tuple[str, ...]) -> dict[int, str]:
+    """Add one to word first_word + k of tick 10 + 7k of v (the file's first vector), for each k:
+    {tick: the field name the target must report there}."""
+    file_words, head_words = _offsets(v)
+    where = {}
+    for k, name in enumerate(names):
+        tick = 10 + 7 * k
+        assert tick < v.ticks
+        _patch_word(path, file_words + head_words + tick * golden.TICK_WORDS + first_word + k, 1)
+        where[tick] = name
+    return where
+
+
+@needs_target
+@pytest.mark.parametrize("words", ["output", "input"])
+def test_that_the_target_compares_every_word_of_a_tick(image: Path, tmp_path: Path, words: str) -> None:
+    # One corrupted field per tick, each field in turn: a comparison loop that skipped any word
+    # (the last one, dTermQ16, was once skipped unnoticed) leaves its tick matched and unnamed.
+    path, vs = _small(tmp_path)
+    if words == "output":
+        names, first, prefix = golden.OUTPUT_FIELDS, 4 + golden.SI_WORDS + golden.INPUT_WORDS, ""
+    else:
+        names, first, prefix = golden.INPUT_FIELDS, 4 + golden.SI_WORDS, "in."
+    where = _corrupt_each_word(path, vs[0], first, names)
+    run = run_image(image, path)
+    assert run.returncode == 1
+    reported = [re.search(r"tick (\d+) field (\S+):", line) for line in run.mismatches()]
+    assert sorted((int(m.group(1)), m.group(2)) for m in reported if m) == sorted(
+        (tick, prefix + name) for tick, name in where.items())
+    assert len(reported) == len(names) and "more mismatches not shown" not in run.output
+    total = sum(v.ticks for v in vs)
+    assert (run.ticks_matched, run.ticks_total) == (total - len(names), total)
+
+
 @needs_target
 def test_that_a_changed_adapter_conversion_is_named_by_its_input_field(image: Path, tmp_path: Path) -> None:
     path, vs = _small(tmp_path)
