@@ -8,13 +8,14 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: all setup run test bench clean help
+.PHONY: all setup run test bench mutants fixtures clean help
 all: test
 
 help:
 	@echo "make run    - set up, then simulate both strategies and plot the comparison"
 	@echo "make test   - set up, then run every test"
 	@echo "make bench  - print speed and size figures"
+	@echo "make mutants - mutate the code, run each mutant's tests, report survivors (docs/testing.md)"
 	@echo "make cross  - cross-compile the core for the STM32F405, print sizes and stack"
 	@echo "make firmware CRAZYFLIE_BASE=../crazyflie-firmware ; make flash [URI=...]"
 	@echo "make target-test - run the core on an emulated STM32F405 (QEMU)"
@@ -45,6 +46,14 @@ test: setup
 
 bench: setup
 	$(PY) tests/bench/run_all.py
+
+# Not in `make test`: about 8 min for the C set alone on two cores (docs/testing.md).
+$(VENV)/.mutants-stamp: $(STAMP)
+	$(PY) -m pip install --progress-bar off -e '.[test,xcheck,dask,mutants]'
+	touch $@
+
+mutants: $(VENV)/.mutants-stamp
+	$(PY) tests/mutation/run.py $(MUTANTS_ARGS)
 
 clean: firmware-clean
 	rm -rf build $(OUT) .pytest_cache .hypothesis

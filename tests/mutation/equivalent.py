@@ -1,0 +1,11 @@
+"""Survivors of `make mutants` that no test can tell from the original, each with the argument why.
+
+Keyed as the driver names a survivor (tests/mutation/run.py, mutant_key): "C:<name>" for the C
+set, "<module path>:<function>: <old line> -> <new line>" for mutmut's. A key that no longer
+occurs is harmless; a survivor missing here fails the run.
+"""
+
+from __future__ import annotations
+
+EQUIVALENT: dict[str, str] = {
+}
