@@ -172,3 +172,17 @@ def test_that_the_approach_thrust_in_newtons_becomes_the_raw_command_of_foerster
         u = raw
         per_motor = 2.130295e-11 * u * u + 1.032633e-6 * u + 5.484560e-4
         assert 4 * per_motor == pytest.approx(total_n, abs=4 * (2 * 2.130295e-11 * u + 1.032633e-6))
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.1, 0.25, 0.5, 0.7, 0.9, 0.9999, 1.0])
+def test_that_flap_thrust_max_rounds_to_the_nearest_uq016_step(fraction):
+    # 0.5 -> 32767.5 steps: rounded is 32768, truncated 32767. The adapter works in float32: the
+    # product is rounded to float32 before the half is added (0.7 -> 45874.4995 -> 45874.5 -> 45875).
+    import numpy as np
+
+    from sim_harness.core.binding import config_from_params
+
+    cfg = config_from_params(CoreParams(flapThrustMax=fraction))
+    product = np.float32(fraction) * np.float32(65535.0)
+    assert cfg.flapThrustMax == math.floor(np.float32(product + np.float32(0.5)))
+    assert abs(cfg.flapThrustMax - float(np.float32(fraction)) * 65535.0) <= 0.5 + 65535 * 2.0**-24  # + the product's float32 rounding

@@ -111,3 +111,46 @@ def test_that_imu_noise_alone_is_a_few_mg_on_the_detector():
     cmd = np.zeros(len(a), dtype=np.uint8)
     out = to_si(Core().run(make_samples(a, g, np.zeros(len(a)), np.zeros(len(a)), cmd=cmd)))
     assert np.abs(out["detect_g"][50:]).max() < 0.01
+
+
+def _shift_right_round(x: int, n: int) -> int:
+    """x / 2^n rounded to nearest, halves away from zero (ffQ16ShiftRightRound's contract)."""
+    m = (abs(x) + (1 << (n - 1))) >> n
+    return -m if x < 0 else m
+
+
+def _detect_q16(acc_x_q16: list[int]) -> list[int]:
+    """detectQ16 of the C core, idle, for one acc.x sample (Q16.16 g) per tick."""
+    from sim_harness.core.binding import config_from_params, ffi, lib
+
+    core = ffi.new("ffCore_t *")
+    assert lib.ffCoreInit(core, config_from_params(CoreParams())) == lib.FF_OK
+    inp = ffi.new("ffInput_t *")
+    out = ffi.new("ffOutput_t *")
+    got = []
+    for tick, ax in enumerate(acc_x_q16, start=1):
+        inp.valid = True
+        inp.accQ16 = [ax, 0, 65536]
+        inp.tick = tick
+        lib.ffCoreStep(core, inp, out)
+        assert out.phase == lib.FF_PHASE_IDLE
+        got.append(int(out.detectQ16))
+    return got
+
+
+def test_that_the_detector_subtracts_a_running_mean_of_acc_x_with_a_32_tick_time_constant():
+    # An exact integer reference: the mean starts at the first sample and moves by
+    # round((acc.x - mean) / 2^5) each tick; the detector reads -(acc.x - mean before the move).
+    rng = np.random.default_rng(5)
+    acc = [65536] * 5 + [32768] * 100 + [int(v) for v in rng.integers(-3 * 65536, 3 * 65536, 200)]
+    mean, want = acc[0], []
+    for ax in acc:
+        want.append(-(ax - mean))
+        mean += _shift_right_round(ax - mean, 5)
+    assert _detect_q16(acc) == want
+    # what the reference states: after a 0.5 g step the deviation decays as (31/32)^n, so about
+    # e^-1 of it is left after 32 ticks (one time constant) and nothing of it after 500
+    step = _detect_q16([65536] * 5 + [32768] * 500)
+    assert step[5] == 32768
+    assert step[5 + 32] / 32768 == pytest.approx((31 / 32) ** 32, abs=2e-3)
+    assert abs(step[-1]) <= 16  # the rounding's dead band: |dev| < 2^4 moves the mean no more

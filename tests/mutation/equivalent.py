@@ -8,4 +8,7 @@ occurs is harmless; a survivor missing here fails the run.
 from __future__ import annotations
 
 EQUIVALENT: dict[str, str] = {
+    "C:add-sat-boundary": (
+        "ffQ16AddSat with `a >= INT32_MAX - b` saturates also when a + b == INT32_MAX exactly, and "
+        "then returns INT32_MAX, which is a + b: the same value for every input."),
 }
