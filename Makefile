@@ -16,6 +16,7 @@ help:
 	@echo "make test   - set up, then run every test"
 	@echo "make bench  - print speed and size figures"
 	@echo "make mutants - mutate the code, run each mutant's tests, report survivors (docs/testing.md)"
+	@echo "make fixtures - download the real uSD logs the tests read (sha256-checked, not committed)"
 	@echo "make cross  - cross-compile the core for the STM32F405, print sizes and stack"
 	@echo "make firmware CRAZYFLIE_BASE=../crazyflie-firmware ; make flash [URI=...]"
 	@echo "make target-test - run the core on an emulated STM32F405 (QEMU)"
@@ -48,6 +49,10 @@ bench: setup
 	$(PY) tests/bench/run_all.py
 
 # Not in `make test`: about 8 min for the C set alone on two cores (docs/testing.md).
+# The real uSD logs from their public source into fixtures/usdlog (or $$FLIPFLAP_FIXTURES).
+fixtures: setup
+	$(PY) tests/support/fetch_fixtures.py
+
 $(VENV)/.mutants-stamp: $(STAMP)
 	$(PY) -m pip install --progress-bar off -e '.[test,xcheck,dask,mutants]'
 	touch $@

@@ -9,10 +9,15 @@ from pathlib import Path
 import pytest
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-#: The real uSD logs (not part of the repository): the folder named by FLIPFLAP_FIXTURES, else
-#: ../shared/usdlog-fixtures beside the project root.
+#: The real uSD logs (not part of the repository): the folder named by FLIPFLAP_FIXTURES, else the
+#: first that exists of ../shared/usdlog-fixtures beside the project root and fixtures/usdlog inside
+#: it (where `make fixtures` downloads them, tests/support/fetch_fixtures.py; git ignores it).
 FIXTURES_ENV = "FLIPFLAP_FIXTURES"
-FIXTURES = Path(os.environ.get(FIXTURES_ENV) or PROJECT_ROOT / ".." / "shared" / "usdlog-fixtures")
+DOWNLOAD_DIR = PROJECT_ROOT / "fixtures" / "usdlog"
+_SHARED = PROJECT_ROOT / ".." / "shared" / "usdlog-fixtures"
+FIXTURES = Path(os.environ.get(FIXTURES_ENV) or (_SHARED if _SHARED.is_dir() else DOWNLOAD_DIR))
+#: One line for a test that needs a real log and does not find it.
+HOW_TO_GET = f"run `make fixtures` to download the real logs, or set {FIXTURES_ENV} to their folder"
 
 # Every descriptor type, an id > 255 and fixedFrequency (0xFFFF).
 ALL_TYPES = (
@@ -45,7 +50,7 @@ def all_type_records(version: int = 2, n: int = 40) -> list[tuple[int, int, tupl
 def fixture(name: str) -> Path:
     path = FIXTURES / name
     if not path.is_file():
-        pytest.skip(f"real uSD log {path} not found (set {FIXTURES_ENV} to the fixtures' folder)")
+        pytest.skip(f"real uSD log {path} not found: {HOW_TO_GET}")
     return path
 
 

@@ -9,18 +9,17 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from logs_fixtures import ALL_TYPES, FIXTURES, all_type_records
+from logs_fixtures import ALL_TYPES, all_type_records, fixture
 from host_tools.logs import usdlog
 from host_tools.errors import LogFormatError
 from host_tools.logs.usdlog import decode_usd, encode_usd
 
-SYNTHETIC = {v: encode_usd(ALL_TYPES, all_type_records(v, 12), version=v) for v in (1, 2)}
-_real = FIXTURES / "log05"
-# The real log's first 3000 bytes plus a fresh trailer: real header, real records, fast to fuzz.
-REAL_HEAD = _real.read_bytes()[:3000] if _real.is_file() else SYNTHETIC[2]
+RECORDS = {v: all_type_records(v, 12) for v in (1, 2)}
+SYNTHETIC = {v: encode_usd(ALL_TYPES, RECORDS[v], version=v) for v in (1, 2)}
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -60,36 +59,62 @@ def test_that_random_bytes_after_a_valid_magic_give_only_log_format_errors(tail)
     _check(b"\xbc\x02\x00" + tail)
 
 
-@FUZZ
-@given(st.sampled_from([1, 2, "real"]), st.data())
-def test_that_mutated_logs_give_a_result_or_a_log_format_error(which, data):
-    base = bytearray(REAL_HEAD if which == "real" else SYNTHETIC[which])
+@pytest.fixture(scope="module")
+def real_head() -> bytes:
+    """The real log's first 3000 bytes: real header, real records, a cut trailer, fast to fuzz."""
+    return fixture("log05").read_bytes()[:3000]
+
+
+def _mutate(base: bytes, data: st.DataObject) -> bytes:
+    out = bytearray(base)
     for _ in range(data.draw(st.integers(1, 4))):
-        i = data.draw(st.integers(0, len(base) - 1))
-        base[i] = data.draw(st.integers(0, 255))
-    _check(bytes(base))
+        out[data.draw(st.integers(0, len(out) - 1))] = data.draw(st.integers(0, 255))
+    return bytes(out)
 
 
 @FUZZ
-@given(st.sampled_from([1, 2, "real"]), st.data())
-def test_that_any_truncation_gives_a_result_or_a_log_format_error(which, data):
-    base = REAL_HEAD if which == "real" else SYNTHETIC[which]
-    cut = data.draw(st.integers(0, len(base)))
-    _check(base[:cut])
+@given(st.sampled_from([1, 2]), st.data())
+def test_that_mutated_synthetic_logs_give_a_result_or_a_log_format_error(version, data):
+    _check(_mutate(SYNTHETIC[version], data))
 
 
 @FUZZ
-@given(st.integers(0, len(SYNTHETIC[2]) - 4))
-def test_that_a_truncated_synthetic_log_keeps_every_record_before_the_cut(cut):
-    data = SYNTHETIC[2]
-    header_end = usdlog.parse_header(data, "x").end
-    if cut < header_end:
-        return
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        log = decode_usd(data[:cut], "cut")
+@given(data=st.data())
+def test_that_a_mutated_real_log_gives_a_result_or_a_log_format_error(real_head, data):
+    _check(_mutate(real_head, data))
+
+
+@FUZZ
+@given(st.sampled_from([1, 2]), st.data())
+def test_that_any_truncation_of_a_synthetic_log_gives_a_result_or_a_log_format_error(version, data):
+    base = SYNTHETIC[version]
+    _check(base[: data.draw(st.integers(0, len(base)))])
+
+
+@FUZZ
+@given(data=st.data())
+def test_that_any_truncation_of_a_real_log_gives_a_result_or_a_log_format_error(real_head, data):
+    _check(real_head[: data.draw(st.integers(0, len(real_head)))])
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_that_a_log_cut_anywhere_keeps_exactly_the_whole_records_before_the_cut(version):
+    # Where each record ends, from the encoder (struct, record by record, independent of the reader):
+    # a cut inside the header is an error; anywhere else the reader keeps exactly the records that
+    # end at or before the cut, each unchanged, and none of the one the cut splits.
+    data, records = SYNTHETIC[version], RECORDS[version]
+    ends = [len(encode_usd(ALL_TYPES, records[:k], version=version, trailer=False)) for k in range(len(records) + 1)]
     full = decode_usd(data, "full")
-    # every record that ends before the cut is there, unchanged
-    for bc, bf in zip(log.blocks, full.blocks):
-        assert np.array_equal(bc.t_s, bf.t_s[: bc.n])
-    assert log.meta["records"] <= full.meta["records"]
+    assert full.meta["records"] == len(records)
+    for cut in range(len(data) + 1):
+        if cut < ends[0]:
+            with pytest.raises(LogFormatError):
+                decode_usd(data[:cut], "cut")
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            log = decode_usd(data[:cut], "cut")
+        whole = max(k for k, end in enumerate(ends) if end <= cut)
+        assert log.meta["records"] == sum(b.n for b in log.blocks) == whole, cut
+        for bc, bf in zip(log.blocks, full.blocks):
+            assert np.array_equal(bc.t_s, bf.t_s[: bc.n]), cut
