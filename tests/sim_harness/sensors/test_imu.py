@@ -134,3 +134,21 @@ def test_that_the_estimated_pitch_folds_at_90_degrees_like_the_firmwares_euler_p
     acc, _ = imu.plant_to_firmware(np.array([0.0, 9.80665]), pitch, 0.0, 9.80665)
     rows = _feed(cfg, st, acc, (0, 0, 0), n_ms=100)
     assert rows[-1][3] == pytest.approx(80.0, abs=0.2)
+
+
+@pytest.mark.parametrize("channel, cutoff_hz", [("acc", 41.0), ("gyro", 98.0)])
+def test_that_the_hardware_low_pass_is_first_order_at_its_datasheet_cutoff(channel, cutoff_hz):
+    # The MPU's DLPF ahead of the register (41 Hz acc, 98 Hz gyro: imu.ImuParams and its source):
+    # after a unit step the filtered value is 1 - exp(-2 pi fc t), however the time is cut into steps.
+    _, lib = _c()
+    cfg, st = _imu()
+    assert (cfg.accHwHz if channel == "acc" else cfg.gyroHwHz) == cutoff_hz
+    lib.ffsimImuHw(st, cfg, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 1e-3)  # primes the filter at zero
+    t_s, seen = 0.0, []
+    for dt in [1e-4] * 10 + [1e-3] * 9 + [2.5e-4] * 4:  # 1 ms, 10 ms, 11 ms
+        step = [1.0, 0.0, 0.0]
+        lib.ffsimImuHw(st, cfg, step if channel == "acc" else [0.0] * 3, step if channel == "gyro" else [0.0] * 3, dt)
+        t_s += dt
+        seen.append((t_s, (st.accHw_g if channel == "acc" else st.gyroHw_dps)[0]))
+    for t, y in seen:
+        assert y == pytest.approx(1.0 - math.exp(-2.0 * math.pi * cutoff_hz * t), rel=1e-9), t
