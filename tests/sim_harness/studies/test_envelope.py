@@ -158,9 +158,20 @@ def test_that_v90_is_never_above_v50(seed: int) -> None:
     data = [(v, ["perched" if rng.random() < r else "detached" for _ in range(6)]) for v, r in zip(speeds, rates)]
     lims = _limits(_scattered_rows(data, seed))
     v90, v50 = lims["v90"], lims["v50"]
-    if v90.censored == "never":  # the best point is under 90 %: no v90 to compare
-        return
-    assert v90.estimate_mps <= v50.estimate_mps
+    rates_seen = [outcomes.count("perched") / len(outcomes) for _, outcomes in data]
+    # A censored limit still has a place among the speeds: under the slowest, at or past the
+    # fastest (or no fall at all), or none (no tested speed reaches the target); each is checked.
+    place = {"below": -math.inf, "above": math.inf, "nolimit": math.inf}
+    where90 = v90.estimate_mps if v90.censored == "" else place.get(v90.censored)
+    where50 = v50.estimate_mps if v50.censored == "" else place.get(v50.censored)
+    if v90.censored == "never":
+        assert max(rates_seen) < 0.9 and v90.peak_mps != speeds[0]
+    if v90.censored == "below":
+        assert v90.peak_mps == speeds[0] and rates_seen[0] < 0.9
+    if v50.censored == "never":
+        assert max(rates_seen) < 0.5 and v90.censored in ("never", "below")
+    if where90 is not None and where50 is not None:
+        assert where90 <= where50
 
 
 def _counts(speeds: list[float], perched: list[int], n: int) -> list[dict]:
