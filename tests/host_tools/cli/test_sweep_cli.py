@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
@@ -74,13 +73,16 @@ def test_that_an_unknown_held_scatter_source_exits_2(tmp_path: Path, capsys: pyt
 
 @pytest.mark.parametrize("command", [["sweep", "--speeds", "1.5", "--walls", "0", "--trials", "1"],
                                      ["tune", "--budget", "300", "--trials", "1"]])
-def test_that_an_unreachable_scheduler_exits_2_with_one_line_within_ten_seconds(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str]) -> None:
+def test_that_an_unreachable_scheduler_exits_2_with_one_line_before_dask_connects(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str], monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("distributed", reason="Dask is not installed (pip install 'flipflap[dask]')")
-    t0 = time.monotonic()
+    from sim_harness.studies import dask_runner
+
+    connects: list[object] = []  # Dask's own connect waits its whole timeout: it must not be reached
+    monkeypatch.setattr(dask_runner, "Client", lambda address, *a, **k: connects.append(address))
     _refused(capsys, [*command, "--no-progress", "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"],
              "scheduler tcp://127.0.0.1:9: connection refused")
-    assert time.monotonic() - t0 < 10.0 and not (tmp_path / "o").exists()
+    assert connects == [] and not (tmp_path / "o").exists()
 
 
 def test_that_the_table_prints_censored_limits_without_a_fake_interval_and_no_fit_plainly() -> None:
@@ -130,10 +132,20 @@ def test_that_the_table_explains_its_censoring_marks_when_it_prints_one() -> Non
     ],
 )
 def test_that_edge_input_to_sweep_and_tune_exits_2_in_one_line(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str) -> None:
-    t0 = time.monotonic()
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from sim_harness.studies import specs, sweep, tune
+
+    made: list[object] = []  # counted, not timed: refused before the plan is expanded into trials
+
+    def counting(*args: object, **kwargs: object) -> object:
+        made.append(args)
+        return specs.make_spec(*args, **kwargs)
+
+    monkeypatch.setattr(sweep, "make_spec", counting)
+    monkeypatch.setattr(tune, "make_spec", counting)
     _refused(capsys, [*argv, "--no-progress", "--out", str(tmp_path / "o")], message)
-    assert time.monotonic() - t0 < 5.0 and not (tmp_path / "o").exists()
+    assert len(made) <= 100 and not (tmp_path / "o").exists()  # at most one preflight spec per point
 
 
 @pytest.mark.parametrize("command, defaults", [

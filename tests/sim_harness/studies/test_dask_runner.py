@@ -133,12 +133,26 @@ def test_that_a_tune_on_a_cluster_finds_what_the_local_pool_finds(scheduler: str
     assert dask.as_dict() == local.as_dict()
 
 
-def test_that_an_unreachable_scheduler_fails_within_ten_seconds_in_one_line() -> None:
-    t0 = time.monotonic()
+def _dask_connects(monkeypatch: pytest.MonkeyPatch) -> list[object]:
+    """The scheduler addresses Dask's own connect was given (it waits its whole timeout on a dead
+    address): recorded instead of a wall-clock bound, which flakes under load."""
+    calls: list[object] = []
+    real = dask_runner.Client
+
+    def recording(address: object, *args: object, **kwargs: object) -> object:
+        calls.append(address)
+        return real(address, *args, **kwargs)
+
+    monkeypatch.setattr(dask_runner, "Client", recording)
+    return calls
+
+
+def test_that_an_unreachable_scheduler_fails_at_once_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    connects = _dask_connects(monkeypatch)
     with pytest.raises(UsageError) as err:
         run_sweep(small_plan(trials=1), None, trial_fn=fake_trial, progress=False,
                   scheduler="tcp://127.0.0.1:9")
-    assert time.monotonic() - t0 < 10.0
+    assert connects == []  # refused by the probe, before Dask's connect and its timeout
     assert "tcp://127.0.0.1:9" in str(err.value) and "\n" not in str(err.value)
 
 
@@ -197,12 +211,13 @@ def test_that_without_dask_the_scheduler_flag_says_what_to_install(monkeypatch: 
     ("tcp://127.0.0.1:9", "connection refused, nothing listens on port 9"),
     ("tcp://no-such-host.invalid:8786", "unknown host 'no-such-host.invalid'"),
 ])
-def test_that_a_refused_port_or_unknown_host_fails_at_once_not_after_the_timeout(address: str, message: str) -> None:
+def test_that_a_refused_port_or_unknown_host_fails_at_once_not_after_the_timeout(
+        address: str, message: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # Dask's own connect waited its whole 5 s timeout on both (6.5-9.2 s as a process).
-    t0 = time.monotonic()
+    connects = _dask_connects(monkeypatch)
     with pytest.raises(UsageError, match=message):
         open_runner(1, address, needs_core=False)
-    assert time.monotonic() - t0 < 0.5 * dask_runner.CONNECT_TIMEOUT_S
+    assert connects == []
 
 
 def test_that_a_server_that_is_not_dask_is_named_so_not_as_a_huge_allocation() -> None:

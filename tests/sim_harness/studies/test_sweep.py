@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +15,7 @@ from sim_harness.studies.sweep import run_sweep
 from sim_harness.studies.grid import SweepGrid, grid_points
 from sim_harness.studies.runner import Progress
 from sim_harness.studies.scatter import Scatter
-from sim_harness.studies.specs import ERROR_OUTCOME, OUTCOMES, make_spec
+from sim_harness.studies.specs import ERROR_OUTCOME, OUTCOMES, TrialSpec, make_spec
 from sim_harness.studies.table import COLUMNS, _fmt, read_trials
 
 import test_sweep_double as double
@@ -277,13 +276,19 @@ def test_that_a_rerun_with_fewer_trials_summarises_the_first_n_and_keeps_the_res
 
 @pytest.mark.parametrize("trials, speeds", [(100_000_000, (1.0, 2.0, 3.0)), (40_000, tuple(range(1, 16)))])
 def test_that_a_plan_too_large_to_hold_is_refused_before_anything_is_expanded(
-        tmp_path: Path, trials: int, speeds: tuple) -> None:
+        tmp_path: Path, trials: int, speeds: tuple, monkeypatch: pytest.MonkeyPatch) -> None:
     double.CALLS.clear()
-    t0 = time.monotonic()
+    specs_made: list[object] = []  # counted, not timed: a refusal after expanding would still be quick here
+
+    def counting_make_spec(*args: object, **kwargs: object) -> TrialSpec:
+        specs_made.append(args)
+        return make_spec(*args, **kwargs)
+
+    monkeypatch.setattr(sweep, "make_spec", counting_make_spec)
     with pytest.raises(UsageError, match=r"more than the 1,000,000 one sweep holds"):
         run_sweep(small_plan(trials=trials, speeds_mps=tuple(map(float, speeds))), tmp_path / "o", jobs=1,
                   trial_fn=fake_trial, progress=False)
-    assert time.monotonic() - t0 < 1.0 and double.CALLS == [] and not (tmp_path / "o").exists()
+    assert specs_made == [] and double.CALLS == [] and not (tmp_path / "o").exists()
 
 
 def test_that_a_negative_seed_is_refused_naming_the_flag() -> None:
