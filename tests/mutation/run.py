@@ -91,10 +91,16 @@ def copy_checkout(root: Path, dest: Path) -> Path:
     return dest
 
 
-def pytest_env(copy: Path) -> dict[str, str]:
+def fixtures_env() -> dict[str, str]:
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(copy) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env[FIXTURES_ENV] = str(FIXTURES.resolve())  # the copy is not where the checkout is: name the real logs
+    return env
+
+
+def pytest_env(copy: Path) -> dict[str, str]:
+    """The copy's packages first, so its mutated sources are the ones built and imported."""
+    env = fixtures_env()
+    env["PYTHONPATH"] = str(copy) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env
 
 
@@ -162,6 +168,30 @@ def mutant_key(area: PyArea, name: str, diff: str) -> str:
     return f"{area.path}:{function}: {' / '.join(removed)} -> {' / '.join(added)}"
 
 
+# One process for all of an area's diffs: `mutmut show` per survivor costs a second and a half each.
+_DIFFS = """
+import json, sys
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+out = {}
+for name in json.load(sys.stdin):
+    try:
+        out[name] = get_diff_for_mutant(name)
+    except Exception:  # noqa: BLE001 - the caller falls back to `mutmut show` for this one
+        pass
+print(json.dumps(out))
+"""
+
+
+def survivor_diffs(copy: Path, env: dict[str, str], names: list[str]) -> dict[str, str]:
+    """{mutant name: unified diff} through mutmut's own diff (an internal of mutmut 3); {} if it fails."""
+    proc = subprocess.run([sys.executable, "-c", _DIFFS], cwd=copy, env=env, input=json.dumps(names),
+                          capture_output=True, text=True, check=False)
+    try:
+        return json.loads(proc.stdout.strip().splitlines()[-1]) if proc.returncode == 0 else {}
+    except (IndexError, ValueError):
+        return {}
+
+
 def run_py(out: Path, areas: tuple[PyArea, ...]) -> tuple[list[Result], list[str]]:
     from mutmut.stats import status_by_exit_code
 
@@ -172,7 +202,9 @@ def run_py(out: Path, areas: tuple[PyArea, ...]) -> tuple[list[Result], list[str
         copy = copy_checkout(ROOT, out / f"py-{area.name}")
         pyproject = copy / "pyproject.toml"
         pyproject.write_text(pyproject.read_text() + mutmut_config(area))
-        env = pytest_env(copy)
+        # No PYTHONPATH: mutmut runs the tests in its mutants/ folder, first on sys.path; the copy's
+        # own (unmutated) packages ahead of it would make every mutant "survive".
+        env = fixtures_env()
         proc = subprocess.run([*mutmut, "run", *area.patterns], cwd=copy, env=env, capture_output=True, text=True,
                               check=False)
         meta = copy / "mutants" / (area.path + ".meta")
@@ -181,13 +213,16 @@ def run_py(out: Path, areas: tuple[PyArea, ...]) -> tuple[list[Result], list[str
             errors.append(f"{area.name}: mutmut failed (exit {proc.returncode}): {' | '.join(tail)}")
             continue
         codes = json.loads(meta.read_text())["exit_code_by_key"]
+        codes = {name: code for name, code in codes.items()
+                 if any(re.fullmatch(p.replace(".", r"\.").replace("*", ".*"), name) for p in area.patterns)}
+        diffs = survivor_diffs(copy, env, [n for n, c in codes.items() if status_by_exit_code[c] in ("survived", "no tests")])
         for name, code in sorted(codes.items()):
-            if not any(re.fullmatch(p.replace(".", r"\.").replace("*", ".*"), name) for p in area.patterns):
-                continue
             status = status_by_exit_code[code]
             if status in ("survived", "no tests"):
-                diff = subprocess.run([*mutmut, "show", name], cwd=copy, env=env, capture_output=True, text=True,
-                                      check=False).stdout
+                diff = diffs.get(name)
+                if diff is None:
+                    diff = subprocess.run([*mutmut, "show", name], cwd=copy, env=env, capture_output=True, text=True,
+                                          check=False).stdout
                 results.append(Result(area.name, name, "survived" if status == "survived" else "survived (no tests)",
                                       "", key=mutant_key(area, name, diff)))
             elif status in ("killed", "timeout", "segfault", "caught by type check"):
