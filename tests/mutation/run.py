@@ -156,7 +156,10 @@ def mutmut_config(area: PyArea) -> str:
             'also_copy = ["host_tools", "sim_harness", "firmware_app"]\n'
             f"pytest_add_cli_args_test_selection = [{paths}]\n"
             # messages are not behaviour: their wording is checked where it matters by exact tests
-            'disable_mutation_types = ["string"]\n')
+            'disable_mutation_types = ["string"]\n'
+            # each mutant in a process no test has touched: the tests start Dask clusters, process
+            # pools and cffi builds, which a fork of the statistics run would inherit
+            'process_isolation = "forkserver"\n')
 
 
 def mutant_key(area: PyArea, name: str, diff: str) -> str:
