@@ -273,3 +273,69 @@ def test_that_an_empty_file_is_still_one_clear_error(tmp_path):
     p.write_bytes(b"")
     with pytest.raises(LogFormatError, match="empty file"):
         usdlog.read_usd(p)
+
+
+# -- each header error at its exact offset, in its exact words ---------------------------------
+# (found by `make mutants`: the offsets and the path were checked loosely or not at all)
+
+def test_that_an_empty_file_is_named_at_offset_0_and_a_one_byte_file_is_not_called_empty():
+    assert str(_error(b"")) == "f.bin: offset 0: truncated header: empty file (a uSD log starts with magic byte 0xBC)"
+    one = _error(b"\xbc")
+    assert "truncated header" in str(one) and "empty file" not in str(one) and one.offset == 1
+
+
+def test_that_an_event_type_with_an_empty_name_is_named_at_its_name():
+    # magic (1) + version (2) + type count (2), then the type's id (2): its name starts at offset 7
+    err = _error(encode_usd(((1, "", ()),), []))
+    assert (err.offset, err.detail) == (7, "event type 0 (id 1) has an empty name")
+
+
+def test_that_an_event_id_declared_twice_is_named_at_the_second_declaration():
+    # the first type takes 2 (id) + 2 ("x\0") + 2 (variable count) bytes from offset 5
+    err = _error(encode_usd(((1, "x", ()), (1, "y", ())), []))
+    assert (err.offset, err.detail) == (11, "event id 1 declared twice ('x' and 'y')")
+
+
+def test_that_a_variable_declared_twice_is_named_at_its_second_descriptor():
+    data = encode_usd(((1, "x", (("a", "f"), ("a", "f"))),), [])
+    err = _error(data)
+    assert (err.offset, err.detail) == (data.index(b"a(f)", data.index(b"a(f)") + 1),
+                                        "event 'x': variable 'a' declared twice")
+
+
+@pytest.mark.parametrize("bad", [b"a(f]", b"a[f)", b"(f)"])
+def test_that_a_descriptor_without_its_name_and_parentheses_is_refused(bad):
+    data = encode_usd(((1, "x", (("a", "f"),)),), []).replace(b"a(f)", bad)
+    err = _error(data)
+    assert f"descriptor {bad.decode()!r}" in str(err) and err.offset == data.index(bad)
+
+
+def test_that_read_usd_names_the_file_it_cannot_read_and_checks_the_crc_by_default(tmp_path):
+    missing = tmp_path / "absent.bin"
+    with pytest.raises(LogFormatError) as info:
+        usdlog.read_usd(missing)
+    assert str(info.value) == f"{missing}: cannot read: No such file or directory"
+    bad = bytearray(_synthetic())
+    bad[-20] ^= 0xFF
+    path = tmp_path / "bad.bin"
+    path.write_bytes(bytes(bad))
+    with pytest.raises(LogFormatError, match="CRC mismatch") as info:
+        usdlog.read_usd(path)
+    assert info.value.path == str(path)
+    with pytest.warns(UserWarning, match="CRC mismatch"):
+        assert usdlog.read_usd(path, ignore_crc=True).meta["records"] == len(all_type_records())
+
+
+@pytest.mark.parametrize("cut, offset, detail", [
+    # ALL_TYPES' header: magic, version at 1, type count at 3, then type 0 (id 0xFFFF) at 5: its
+    # name "fixedFrequency\0" at 7, its variable count at 22, its first descriptor at 24
+    (2, 1, "truncated header: file ends inside the format version (file is 2 bytes)"),
+    (4, 3, "truncated header: file ends inside the number of event types (file is 4 bytes)"),
+    (6, 5, "truncated header: file ends inside the id of event type 0 (file is 6 bytes)"),
+    (12, 7, "truncated header: the name of event type 0 (id 65535) has no terminating NUL before the end of the file"),
+    (23, 22, "truncated header: file ends inside the variable count of event 'fixedFrequency' (file is 23 bytes)"),
+    (25, 24, "truncated header: variable 0 of event 'fixedFrequency' has no terminating NUL before the end of the file"),
+])
+def test_that_a_truncated_header_names_the_field_it_ends_in_at_its_offset(cut, offset, detail):
+    err = _error(_synthetic()[:cut])
+    assert (err.offset, err.detail) == (offset, detail)
