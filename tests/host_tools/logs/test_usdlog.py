@@ -339,3 +339,23 @@ def test_that_read_usd_names_the_file_it_cannot_read_and_checks_the_crc_by_defau
 def test_that_a_truncated_header_names_the_field_it_ends_in_at_its_offset(cut, offset, detail):
     err = _error(_synthetic()[:cut])
     assert (err.offset, err.detail) == (offset, detail)
+
+
+def test_that_an_undeclared_event_id_above_255_is_named_by_both_of_its_bytes():
+    data = encode_usd(ALL_TYPES, [(3, 10, (0.0, 0.0, 1.0))], trailer=False)
+    start = usdlog.parse_header(data, "x").end
+    bad = data[:start] + (0x1234).to_bytes(2, "little") + data[start + 2:]
+    assert "event id 4660 (0x1234)" in str(_error(bad))
+
+
+def test_that_one_magic_byte_already_looks_like_a_usd_log():
+    assert usdlog.looks_like_usd(b"\xbc") and not usdlog.looks_like_usd(b"") and not usdlog.looks_like_usd(b"T")
+
+
+def test_that_signal_names_stay_unique_when_two_events_log_the_same_firmware_variable():
+    # acc.x from two event types: the second is named by its event, then suffixed if still taken
+    types = ((1, "a", (("acc.x", "f"),)), (2, "b", (("acc.x", "f"),)), (3, "b", (("acc.x", "f"),)))
+    log = decode_usd(encode_usd(types, [(1, 10, (1.0,)), (2, 20, (2.0,)), (3, 30, (3.0,))]), "f.bin")
+    assert log.signal("acc.x")[1].tolist() == [1.0]
+    assert log.signal("b.acc.x")[1].tolist() == [2.0]
+    assert log.signal("b.acc.x_")[1].tolist() == [3.0]
