@@ -3,12 +3,16 @@
 Three sources, best first:
 1. the app's logged phase signal (`flipflap.phase`, sampled with the other logs),
 2. phase events (uSD `flipflapPhase` events, or a recording's "phase" events),
-3. the IMU alone, for a flight without the app's logs: a maneuver is found only where its
-   signature is: the pitch held still into an acceleration spike (the impact), then a fast
-   pitch rotation of at least ImuSegmentationThresholds.flip_min_deg (the flip); its reversal starts the flap, a
-   still vehicle at a steady attitude is perched, free fall after the impact is a detachment.
-   A log without that signature (standing still, an ordinary flight, a landing) is no trial.
-   It needs acc.x, acc.y, acc.z and gyro.y; gyro.x and gyro.z, when logged, also judge the stillness.
+3. the flight's own signals, for a flight without the app's logs: a maneuver is found only where
+   its signature is: the pitch held still into an acceleration spike (the impact), then a pitch
+   rotation of at least ImuSegmentationThresholds.flip_min_deg (the flip), measured from the
+   integrated gyro.y and, when logged, from stateEstimate.pitch (the larger counts). The flap starts
+   where the rear pair (motor.m2 + motor.m3) ramps up again after the impact when the motors are
+   logged, else where the rotation reverses; a still vehicle at a steady attitude is perched, free
+   fall after the impact is a detachment. A log without that signature (standing still, an
+   ordinary flight, a landing) is no trial. It needs acc.x, acc.y, acc.z and gyro.y; gyro.x and
+   gyro.z, when logged, also judge the stillness. The blocks may have different time bases (cfclient
+   logs IMU and motors in separate blocks): each signal is put on the IMU's.
 
 The outcome is one of host_tools.names.OUTCOMES (or ABORTED, or NO_TRIAL): a simulated trial's
 is the simulation's own judgement of the plant (its metadata); a flight's is read from the log.
@@ -91,10 +95,13 @@ class ImuSegmentationThresholds:
     # flight or a landing is rotating there (log30's landing: up to 110 deg/s).
     hold_s: float = 0.15
     hold_rate_dps: float = 40.0
-    # The flip turns the body from the approach pitch past the vertical (about 90 deg or more in
-    # Fig. 9); half of that inside flip_window_s is the least that counts. A landing's tilt is a
-    # few degrees (log30's spike: under 3 deg).
-    flip_min_deg: float = 45.0
+    # The least turn after the impact that is a flip. The paper's Eq. 5 flip turns theta
+    # 60 -> 33 deg (27 deg); the model's own flip-and-flap at 2 m/s on a vertical wall turns the
+    # body 39 deg within the window as a 100 Hz log integrates it (43 deg at 1 kHz). A landing's
+    # tilt after its spike is a few degrees (the real log30: under 3 deg). 15 deg sits below the
+    # paper's smallest flip by about half and five times above the landing; the tests show the
+    # verdicts on both sides (every sim across the envelope a trial, no real log one).
+    flip_min_deg: float = 15.0
     flip_window_s: float = 1.0
     smooth_s: float = 0.02  # rate smoothing window for the flip/flap turn
     flip_rate_dps: float = 30.0  # pitch rate (either sign) that counts as flipping
@@ -103,6 +110,10 @@ class ImuSegmentationThresholds:
     quiet_hold_s: float = 0.3  # ... for this long
     freefall_g: float = 0.25  # detached: acc norm below this
     freefall_hold_s: float = 0.1  # ... for this long (a swing can dip below briefly)
+    # The impact cuts the motors to 0; the flap's ramp starts where the rear pair's command leaves
+    # 0. 1 % of the 16-bit command range (655 of 65535) is above the rounding of a logged 0 and
+    # below the ramp's first 10 ms step (the model's: 2273 at 2 m/s).
+    motor_on_cmd: float = 655.0
 
 
 @dataclass(frozen=True)
@@ -324,8 +335,12 @@ def _on(t: np.ndarray, tx: np.ndarray, x: np.ndarray) -> np.ndarray:
     return x if tx.shape == t.shape and np.array_equal(tx, t) else np.interp(t, tx, x)
 
 
-def _maneuver(t: np.ndarray, acc: np.ndarray, pitch_rate: np.ndarray, p: ImuSegmentationThresholds) -> tuple[int, int, int] | str:
-    """(approach start, impact, spike end) indices of the first spike with the maneuver's signature, else why none."""
+def _maneuver(t: np.ndarray, acc: np.ndarray, pitch_rate: np.ndarray, p: ImuSegmentationThresholds,
+              pitch_est: np.ndarray | None = None) -> tuple[int, int, int] | str:
+    """(approach start, impact, spike end) indices of the first spike with the maneuver's signature, else why none.
+
+    pitch_est: stateEstimate.pitch on t [deg], when logged; the turn is the larger of its change and
+    the integrated rate's (a 100 Hz log integrates a fast flip short)."""
     runs = _runs(acc > p.impact_g)
     if not runs:
         return f"no acceleration spike above {p.impact_g:g} g"
@@ -343,6 +358,8 @@ def _maneuver(t: np.ndarray, acc: np.ndarray, pitch_rate: np.ndarray, p: ImuSegm
         end = b if b < t.size else t.size - 1
         w = (t >= t[end]) & (t <= t[end] + p.flip_window_s)
         turn = float(np.max(np.abs(pitch[w] - pitch[end]))) if w.any() else 0.0
+        if pitch_est is not None and w.any():
+            turn = max(turn, float(np.max(np.abs(pitch_est[w] - pitch_est[end]))))
         best_flip = max(best_flip, turn)
         if turn >= p.flip_min_deg:
             moving = np.flatnonzero((np.abs(pitch_rate) >= p.hold_rate_dps) & (t < t_imp - guard))
@@ -369,7 +386,8 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
         return Segmentation((), "imu", NO_TRIAL, note="the log has no IMU samples")
     t_last = float(t[-1])
     pitch_rate = -_smooth(t, gy, p.smooth_s)  # d(pitch)/dt [deg/s], nose-up positive
-    found = _maneuver(t, acc, pitch_rate, p)
+    pitch_est = _on(t, *log.signal(Sig.PITCH)) if log.has(Sig.PITCH) else None
+    found = _maneuver(t, acc, pitch_rate, p, pitch_est)
     if isinstance(found, str):
         return Segmentation((), "imu", NO_TRIAL, note=found)
     i_start, i_imp, i_flip = found
@@ -387,11 +405,19 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
     i_quiet = _first_held(t, quiet, p.quiet_hold_s, i_flip)
     i_fall = _first_held(t, acc < p.freefall_g, p.freefall_hold_s, i_flip)
 
-    # The flip is the first fast pitch rotation after the impact, whichever its sign (it
-    # depends on where the leg sits); the flap starts where that rotation reverses.
-    fast = np.flatnonzero(np.abs(pitch_rate[i_flip:]) > p.flip_rate_dps)
+    # With the motors logged the flap is where the rear pair comes back on after the impact cut
+    # them (a flip-only trial never does). Without them: the flip is the first fast pitch rotation
+    # after the impact, whichever its sign (it depends on where the leg sits), and the flap starts
+    # where that rotation reverses.
     i_flap = None
-    if fast.size:
+    fast = np.flatnonzero(np.abs(pitch_rate[i_flip:]) > p.flip_rate_dps)
+    if all(log.has(m) for m in Sig.REAR_MOTORS):
+        rear = np.minimum(*(_on(t, *log.signal(m)) for m in Sig.REAR_MOTORS))
+        off = np.flatnonzero(rear[i_imp:] < p.motor_on_cmd)
+        on_again = np.flatnonzero(rear[i_imp + int(off[0]):] >= p.motor_on_cmd) if off.size else np.zeros(0, int)
+        i_flap = i_imp + int(off[0]) + int(on_again[0]) if on_again.size else t.size - 1
+        i_flap = max(i_flap, i_flip)
+    elif fast.size:
         r0 = i_flip + int(fast[0])
         direction = np.sign(pitch_rate[r0])
         turn = np.flatnonzero(direction * pitch_rate[r0:] <= 0)

@@ -1,6 +1,7 @@
 """`flipflap analyze FILE... [--json]`: phases and per-trial metrics of each log.
 
-Each FILE is one trial (a folder of cfclient CSVs counts as one); a folder of
+Each FILE is one trial (a folder of cfclient CSVs counts as one, and so do the CSV block files of
+one cfclient logging session given as files: see trial_paths); a folder of
 recordings (`flipflap sim -o DIR`) stands for the trials inside it. A log in which
 the IMU shows no maneuver says so and counts as no trial. With more than one
 trial, a last line gives the perch rate with its 95 % Wilson interval.
@@ -12,7 +13,7 @@ import argparse
 import json
 from typing import Any
 
-from host_tools.cli.log import load_logs, trial_paths
+from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.analysis.metrics import trial_metrics
 from host_tools.analysis.segment import segment
@@ -68,7 +69,7 @@ def _not_computed(m: dict[str, Any]) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     files = trial_paths(args.files)
     logs = load_logs(files, args.ignore_crc, "flipflap analyze")
-    results = [analyze(p, log) for p, log in zip(files, logs)]
+    results = [analyze(flight_label(p), log) for p, log in zip(files, logs)]
     trials = [r for r in results if r["metrics"]["trial"]]
     k = sum(1 for r in trials if r["metrics"]["perched"])
     n = len(trials)

@@ -14,11 +14,12 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, Tuple, Union
 
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog, jsonable
-from host_tools.logs.logio import read_log, write_csv, write_npz
+from host_tools.logs.cfcsv import session_of
+from host_tools.logs.logio import detect_format, read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
 from host_tools.analysis.segment import PHASE_EVENT_NAMES
@@ -34,10 +35,24 @@ def _field_text(event: str, key: str, value: Any) -> str:
     return str(value)
 
 
-def trial_paths(paths: Sequence[str]) -> list[str]:
+#: One flight: a path, or the cfclient block files of one logging session.
+Flight = Union[str, Tuple[str, ...]]
+
+
+def flight_label(flight: Flight) -> str:
+    """How output names a flight: its path, or its block files joined by ' + '."""
+    if isinstance(flight, str):
+        return flight
+    return " + ".join(flight[:1] + tuple(Path(f).name for f in flight[1:]))
+
+
+def trial_paths(paths: Sequence[str]) -> list[Flight]:
     """Each path, with a folder that is not itself a log (a `sim -o` or `sweep` output) replaced by
-    the recordings inside it, sorted; a folder with neither stays, for read_log's one-line error."""
-    out: list[str] = []
+    the recordings inside it, sorted; a folder with neither stays, for read_log's one-line error.
+    cfclient CSV files of one logging session (host_tools.logs.cfcsv.session_of) are one flight,
+    in the place of the first of them."""
+    out: list[Flight] = []
+    sessions: dict[str, int] = {}
     for p in paths:
         folder = Path(p)
         if folder.is_dir() and not is_recording(folder) and not any(folder.glob("*.csv")):
@@ -45,17 +60,26 @@ def trial_paths(paths: Sequence[str]) -> list[str]:
             if inside:
                 out.extend(inside)
                 continue
-        out.append(p)
+        key = session_of(folder) if folder.is_file() and detect_format(folder) == "cfclient" else None
+        if key is None:
+            out.append(p)
+        elif key in sessions:
+            k = sessions[key]
+            prev = out[k]
+            out[k] = (prev,) + (p,) if isinstance(prev, str) else prev + (p,)
+        else:
+            sessions[key] = len(out)
+            out.append(p)
     return out
 
 
-def load_logs(paths: Sequence[str], ignore_crc: bool, prog: str) -> list[FlightLog]:
-    """Read each file, printing its reader's warnings to stderr once."""
+def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str) -> list[FlightLog]:
+    """Read each flight, printing its reader's warnings to stderr once."""
     logs = []
     for p in paths:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            log = read_log(p, ignore_crc=ignore_crc)
+            log = read_log(list(p) if isinstance(p, tuple) else p, ignore_crc=ignore_crc)
         for w in log.warnings:
             print(f"{prog}: warning: {w}", file=sys.stderr)
         logs.append(log)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from host_tools.cli.log import load_logs, trial_paths
+from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.errors import UsageError
 from host_tools.analysis.metrics import trial_metrics
 from host_tools.plots.flight import FORMATS, plot_success_vs_speed, save_figure, trial_figure
@@ -45,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
         if args.sim:
             raise UsageError("--sim goes with --kind trial")
         speeds, ok = [], []
-        for path, log in zip(files, logs):
+        for flight, log in zip(files, logs):
+            path = flight_label(flight)
             m = trial_metrics(log)
             if not m.trial:
                 print(f"flipflap plot: {path}: left out, no trial ({m.note})", file=sys.stderr)
@@ -62,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         sim_files = trial_paths([args.sim]) if args.sim else []
         sims = load_logs(sim_files, args.ignore_crc, "flipflap plot")
-        labels = [Path(f).name or f for f in files]
-        fig = trial_figure(logs, sims, full=args.full, labels=labels, sim_label=[Path(f).name for f in sim_files])
+        labels = [Path(flight_label(f)).name or flight_label(f) for f in files]
+        fig = trial_figure(logs, sims, full=args.full, labels=labels, sim_label=[Path(flight_label(f)).name for f in sim_files])
     out = save_figure(fig, args.out)
     print(f"wrote {out}")
     return 0

@@ -23,7 +23,10 @@ TIMESTAMP_COLUMN = "Timestamp"
 TICK_WRAP_MS = 1 << 24
 
 # cfclient names files `<block>-<time>.csv`; the block is the part before the time.
-_CFCLIENT_STEM = re.compile(r"^(?P<block>.+?)-\d{8}T\d{2}-\d{2}-\d{2}$")
+_CFCLIENT_TIME = r"\d{8}T\d{2}-\d{2}-\d{2}"
+_CFCLIENT_STEM = re.compile(rf"^(?P<block>.+?)-(?P<time>{_CFCLIENT_TIME})$")
+# ... in a folder named by the connect time: logdata/<connect time>/<block>-<time>.csv
+_CFCLIENT_SESSION_DIR = re.compile(rf"^{_CFCLIENT_TIME}$")
 
 
 def looks_like_csv(head: bytes) -> bool:
@@ -33,6 +36,18 @@ def looks_like_csv(head: bytes) -> bool:
 def block_name_for(path: Path) -> str:
     m = _CFCLIENT_STEM.match(path.stem)
     return m.group("block") if m else path.stem
+
+
+def session_of(path: Path) -> str | None:
+    """The cfclient logging session a block file belongs to, else None (a file of its own).
+
+    One session is one flight: the files in one session folder (cfclient's connect time), or,
+    outside such a folder, the files beside each other with the same start-time suffix."""
+    parent = path.resolve().parent
+    if _CFCLIENT_SESSION_DIR.match(parent.name):
+        return str(parent)
+    m = _CFCLIENT_STEM.match(path.stem)
+    return f"{parent}/{m.group('time')}" if m else None
 
 
 def unwrap_ticks_ms(ts_ms: np.ndarray) -> np.ndarray:

@@ -1,0 +1,66 @@
+"""A flight logged the cfclient way (two 100 Hz CSV blocks, no flipflap.* signals) is segmented like
+the simulation that produced it, across the envelope; the real logs, which hold no maneuver, give no trial."""
+
+from __future__ import annotations
+
+import pytest
+
+from cfclient_way import POWER_ON_MS, write_cfclient_session
+from host_tools import names
+from host_tools.analysis.segment import segment, segment_imu
+from host_tools.logs.logio import read_log
+from logs_fixtures import fixture
+from sim_harness.trial.config import TrialConfig
+from sim_harness.trial.run import run_trial
+
+ENVELOPE = [(s, v0, wall) for s in names.STRATEGIES for v0 in (0.5, 1.0, 1.5, 2.0, 2.5) for wall in (-30.0, 0.0, 30.0)]
+#: The issue's bound: the flight's phases within 30 ms of the simulation's.
+TOLERANCE_S = 0.030
+#: What the IMU and motors show; the app's own verdict (abort) and the end states are not compared.
+MANEUVER = ("approach", "impact", "flip", "flap")
+
+
+def _sim_and_cfclient(strategy: str, v0: float, wall: float, folder):
+    res = run_trial(TrialConfig(strategy=strategy, v0_mps=v0, wall_alpha_deg=wall), record=True)
+    imu, state = write_cfclient_session(res.log, folder)
+    return segment(res.log), segment(read_log([imu, state])), res.outcome
+
+
+def _starts(seg, shift_s: float = 0.0) -> dict[str, float]:
+    return {p: seg.first(p) - shift_s for p in MANEUVER if seg.first(p) is not None}
+
+
+@pytest.mark.parametrize("strategy, v0, wall", ENVELOPE)
+def test_that_a_trial_logged_the_cfclient_way_has_the_simulations_impact_within_30_ms(strategy, v0, wall, tmp_path):
+    sim, flight, _ = _sim_and_cfclient(strategy, v0, wall, tmp_path)
+    assert flight.is_trial and flight.method == "imu", flight.note
+    assert abs(flight.impact_t_s - POWER_ON_MS / 1000 - sim.impact_t_s) <= TOLERANCE_S
+
+
+@pytest.mark.parametrize("strategy, v0, wall", ENVELOPE)
+def test_that_a_trial_logged_the_cfclient_way_has_the_simulations_phases_until_the_app_aborts(strategy, v0, wall, tmp_path):
+    sim, flight, outcome = _sim_and_cfclient(strategy, v0, wall, tmp_path)
+    want = _starts(sim)
+    got = _starts(flight, POWER_ON_MS / 1000)
+    if "abort" in [s.phase for s in sim.segments]:
+        # The app gave up (a timeout); what the motors do next is not a flap the log can tell apart.
+        want = {p: t for p, t in want.items() if p != "flap"}
+        got = {p: t for p, t in got.items() if p != "flap"}
+    assert list(got) == list(want)
+    for p in want:
+        assert abs(got[p] - want[p]) <= TOLERANCE_S, p
+    if outcome == "perched":
+        assert flight.outcome == "perched"
+
+
+def test_that_the_models_2_mps_flip_and_flap_is_a_trial_from_imu_alone(tmp_path):
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=2.0), record=True)
+    imu, _ = write_cfclient_session(res.log, tmp_path)
+    seg = segment(read_log(imu))  # no pitch estimate, no motors: the flap from the rate's reversal
+    assert seg.outcome == "perched" and [s.phase for s in seg.segments][:3] == ["approach", "impact", "flip"]
+
+
+@pytest.mark.parametrize("name", ["log00", "log05", "log30"])
+def test_that_no_real_log_holds_a_false_trial(name):
+    seg = segment_imu(read_log(fixture(name)))
+    assert seg.outcome == names.NO_TRIAL, seg.segments

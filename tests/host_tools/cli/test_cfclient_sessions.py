@@ -1,0 +1,50 @@
+"""A cfclient logging session (one CSV per block) is one flight, given as files or as its folder."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+from cfclient_way import SESSION, write_cfclient_session
+from host_tools.cli.commands import main
+from sim_harness.trial.config import TrialConfig
+from sim_harness.trial.run import run_trial
+
+
+def _session(tmp_path):
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=2.0), record=True)
+    return write_cfclient_session(res.log, tmp_path)
+
+
+def test_that_the_block_files_of_one_session_given_as_files_are_one_trial(tmp_path, capsys):
+    imu, state = _session(tmp_path)
+    assert main(["analyze", str(imu), str(state), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["n"] == 1 and doc["perched"] == 1 and doc["no_trial"] == 0
+    assert doc["trials"][0]["file"] == f"{imu} + {state.name}"  # both names reported
+
+
+def test_that_the_session_folder_is_the_same_one_trial(tmp_path, capsys):
+    imu, _ = _session(tmp_path)
+    assert main(["analyze", str(imu.parent), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["n"] == 1 and doc["perched"] == 1
+
+
+def test_that_the_motors_block_alone_is_merged_not_an_error(tmp_path, capsys):
+    imu, state = _session(tmp_path)
+    assert main(["analyze", str(state), str(imu)]) == 0
+    assert "perched" in capsys.readouterr().out
+
+
+def test_that_files_outside_a_session_folder_merge_by_their_start_time_suffix(tmp_path, capsys):
+    imu, state = _session(tmp_path / "a")
+    other = tmp_path / "b"
+    other.mkdir()
+    for p in (imu, state):
+        shutil.copy(p, other / p.name)
+    shutil.copy(imu, other / f"imu-20261224T11-30-00.csv")  # a later start: another flight
+    files = sorted(str(p) for p in other.iterdir())
+    assert main(["analyze", *files, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert len(doc["trials"]) == 2 and SESSION in doc["trials"][0]["file"]

@@ -1,0 +1,46 @@
+"""A simulated trial written the way cfclient users log a flight: two CSV blocks at 100 Hz.
+
+The 26-byte block limit takes four floats per block: acc.x/y/z + gyro.y in one; the other holds
+stateEstimate.pitch and the four motor commands (uint16 in the firmware, 2 bytes each). cfclient
+samples each block at its own 10 ms tick (the latest value, no averaging), stamps it in integer ms
+since power-on, and writes one `<block>-<start time>.csv` per block into the session's folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from host_tools.logs.cfcsv import block_csv_text
+from host_tools.logs.flightlog import FlightLog
+
+IMU_BLOCK = ("acc.x", "acc.y", "acc.z", "gyro.y")
+STATE_BLOCK = ("stateEstimate.pitch", "motor.m1", "motor.m2", "motor.m3", "motor.m4")
+SESSION = "20261224T10-00-00"
+#: The vehicle was powered on before the client connected: cfclient's timestamps start there.
+POWER_ON_MS = 48_211
+#: The second block's ticks fall between the first's (the firmware runs blocks on separate timers).
+STATE_OFFSET_MS = 4
+
+
+def _held(log: FlightLog, name: str, t_s: np.ndarray) -> np.ndarray:
+    tt, x = log.signal(name)
+    i = np.clip(np.searchsorted(tt, t_s, side="right") - 1, 0, tt.size - 1)
+    return x[i]
+
+
+def write_cfclient_session(log: FlightLog, folder: Path, period_ms: int = 10) -> tuple[Path, Path]:
+    """(imu file, state file) written into `folder`/<session>/; times on cfclient's ms clock."""
+    session = folder / SESSION
+    session.mkdir(parents=True, exist_ok=True)
+    t0, t1 = log.time_span_s()
+    out = []
+    for block, names, offset_ms in (("imu", IMU_BLOCK, 0), ("state", STATE_BLOCK, STATE_OFFSET_MS)):
+        ticks_ms = np.arange(int(t0 * 1000) + offset_ms, int(t1 * 1000), period_ms)
+        t_s = ticks_ms / 1000.0
+        cols = [_held(log, n, t_s) for n in names]
+        path = session / f"{block}-{SESSION}.csv"
+        path.write_text(block_csv_text(names, t_s + POWER_ON_MS / 1000.0, cols))
+        out.append(path)
+    return out[0], out[1]
