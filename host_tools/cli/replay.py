@@ -12,7 +12,9 @@ import argparse
 import json
 import math
 
-from host_tools.cli.log import load_logs
+import sys
+
+from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import jsonable
 
@@ -34,20 +36,37 @@ def run(args: argparse.Namespace) -> int:
         lo, hi, unit = param_ranges()["impactAcc_g"]
         if not (math.isfinite(args.impact_acc) and lo <= args.impact_acc <= hi):
             raise UsageError(f"--impact-acc {args.impact_acc:g} out of range: allowed {lo:g} .. {hi:g} {unit}")
-    logs = load_logs(args.files, args.ignore_crc, "flipflap replay")
-    results = [(path, replay_log(log, impact_acc_g=args.impact_acc, source=path))
-               for path, log in zip(args.files, logs)]
+    flights = trial_paths(args.files)
+    results, failed = [], 0
+    for flight in flights:
+        path = flight_label(flight)
+        try:
+            (log,) = load_logs([flight], args.ignore_crc, "flipflap replay")
+            results.append((path, replay_log(log, impact_acc_g=args.impact_acc, source=path)))
+        except UsageError as exc:
+            if len(flights) == 1:
+                raise
+            failed += 1  # one bad log is reported; the others still run, and the exit status says so
+            print(f"flipflap replay: error: {exc}", file=sys.stderr)
+    if not results:
+        raise UsageError(f"none of the {failed} logs could be replayed (each said why above)")
+    _print(args, results)
+    return 2 if failed else 0
+
+
+def _print(args: argparse.Namespace, results: list) -> None:
     if args.json:
         docs = [{"log": path, **r.to_json()} for path, r in results]
         print(json.dumps(jsonable(docs[0] if len(docs) == 1 else docs), indent=1))
-        return 0
+        return
     for path, r in results:
         verdict = f"{len(r.detections_s)} detection(s)" if r.detections_s else "no detection"
         print(f"{path}: {verdict}; peak {r.peak_statistic_g:.3f} g at t = {r.peak_t_s:.3f} s against "
               f"{r.threshold_g:.3f} g: margin {r.margin:.2f}x over {r.armed_s:.1f} s armed")
+        if r.unlogged:
+            print(f"  {', '.join(r.unlogged)} not logged: the core's stuck-sensor check is off for them")
         for t in r.detections_s:
             print(f"  detection at t = {t:.3f} s")
         for t, reason in r.aborts:
             if reason != "approach_timeout":
                 print(f"  ended at t = {t:.3f} s: {reason} (restarted)")
-    return 0

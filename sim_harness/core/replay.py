@@ -43,6 +43,7 @@ class ReplayResult:
     armed_s: float  # time spent armed (in the approach)
     aborts: tuple[tuple[float, str], ...]  # (t_s, reason) of every other ending (faults)
     ticks: int
+    unlogged: tuple[str, ...] = ()  # gyro channels the log lacks: the stuck check is off for them
 
     @property
     def margin(self) -> float:
@@ -55,6 +56,7 @@ class ReplayResult:
             "peak_statistic_g": self.peak_statistic_g, "peak_t_s": self.peak_t_s,
             "threshold_g": self.threshold_g, "margin": self.margin, "armed_s": self.armed_s,
             "aborts": [{"t_s": t, "reason": r} for t, r in self.aborts], "ticks": self.ticks,
+            "stuck_check_off_for": list(self.unlogged),
         }
 
 
@@ -64,26 +66,47 @@ def replay_params(impact_acc_g: float | None = None) -> CoreParams:
     return p if impact_acc_g is None else dataclasses.replace(p, impactAcc_g=impact_acc_g)
 
 
-def _imu_ticks(log: FlightLog, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t_s, acc (n, 3), gyro (n, 3)) on every 10th accelerometer sample."""
-    missing = [n for n in ACC + GYRO if not log.has(n)]
+#: What a replay cannot do without: the detector's acc and the flip's rate (the 26-byte block
+#: limit makes acc.x/y/z + gyro.y a common cfclient block).
+NEEDED = ACC + ("gyro.y",)
+#: A channel that was not logged is fed this alternation [deg/s] (2 LSB of the core's Q16.16):
+#: never "unchanged", so the core's stuck-sensor check is off for it, and far below any rate that
+#: moves the detector or the phase machine.
+_UNLOGGED_DITHER_DPS = 2.0 / 65536.0
+
+
+def _ticks(t_acc: np.ndarray) -> np.ndarray:
+    """Indices of the samples the firmware would step the core on: every 10th of a 1 kHz IMU log,
+    every sample of a 100 Hz one (cfclient's fastest block), by the log's median sample period."""
+    dt = float(np.median(np.diff(t_acc))) if len(t_acc) > 1 else 0.001
+    step = max(1, int(round(0.01 / dt))) if dt > 0 else IMU_SAMPLES_PER_TICK
+    return np.arange(step - 1, len(t_acc), step)
+
+
+def _imu_ticks(log: FlightLog, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
+    """(t_s, acc (n, 3), gyro (n, 3), unlogged gyro channels) on the core's 100 Hz ticks."""
+    missing = [n for n in NEEDED if not log.has(n)]
     if missing:
-        # Not filled with zeros: the core's stuck-sensor check reads all six channels, and a
-        # constant channel aborts it (sensor_stuck) every 0.2 s, so the replay would be wrong.
         raise LogFormatError(source, None, f"no IMU signals to replay (missing {', '.join(missing)}): replay needs "
-                                           f"{', '.join(ACC + GYRO)}, as the core's stuck-sensor check reads "
-                                           "every channel (a zero-filled one would abort it, sensor_stuck)")
+                                           f"{', '.join(NEEDED)} (gyro.x and gyro.z when logged)")
     t_acc, _ = log.signal(ACC[0])
-    if len(t_acc) < IMU_SAMPLES_PER_TICK:
+    idx = _ticks(t_acc)
+    if len(idx) < 1:
         raise LogFormatError(source, None, f"only {len(t_acc)} accelerometer samples, fewer than one 100 Hz tick")
-    idx = np.arange(IMU_SAMPLES_PER_TICK - 1, len(t_acc), IMU_SAMPLES_PER_TICK)
     t = t_acc[idx]
     acc = np.column_stack([log.signal(n)[1][idx] for n in ACC])
-    t_gyro, _ = log.signal(GYRO[0])
-    # the latest gyro sample at or before each tick (the firmware reads both from one IMU read)
-    gi = np.clip(np.searchsorted(t_gyro, t, side="right") - 1, 0, len(t_gyro) - 1)
-    gyro = np.column_stack([log.signal(n)[1][gi] for n in GYRO])
-    return t, acc, gyro
+    unlogged = tuple(n for n in GYRO if not log.has(n))
+    dither = _UNLOGGED_DITHER_DPS * (np.arange(len(t)) % 2)
+    cols = []
+    for n in GYRO:
+        if n in unlogged:
+            cols.append(dither)
+            continue
+        t_gyro, v = log.signal(n)
+        # the latest gyro sample at or before each tick (the firmware reads both from one IMU read)
+        gi = np.clip(np.searchsorted(t_gyro, t, side="right") - 1, 0, len(t_gyro) - 1)
+        cols.append(v[gi])
+    return t, acc, np.column_stack(cols), unlogged
 
 
 def _attitude(log: FlightLog, t: np.ndarray, name: str) -> np.ndarray:
@@ -98,7 +121,7 @@ def replay_log(log: FlightLog, impact_acc_g: float | None = None, until_s: float
     """Run the log through the core; until_s: stop that long after the log's first IMU tick."""
     params = replay_params(impact_acc_g)
     core = Core(params)
-    t, acc, gyro = _imu_ticks(log, source)
+    t, acc, gyro, unlogged = _imu_ticks(log, source)
     if until_s is not None:
         keep = (t - t[0]) <= until_s
         t, acc, gyro = t[keep], acc[keep], gyro[keep]
@@ -127,7 +150,7 @@ def replay_log(log: FlightLog, impact_acc_g: float | None = None, until_s: float
             core.reset()
             restart = True
     return ReplayResult(tuple(detections), float(max(peak, 0.0)), peak_t, params.impactAcc_g,
-                        armed_ticks_s, tuple(aborts), len(t))
+                        armed_ticks_s, tuple(aborts), len(t), unlogged)
 
 
 __all__ = ["ReplayResult", "replay_log", "replay_params", "IMU_SAMPLES_PER_TICK"]

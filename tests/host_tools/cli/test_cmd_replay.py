@@ -57,7 +57,40 @@ def test_that_a_log_without_imu_signals_is_one_line_and_exit_2(tmp_path, capsys)
     path = _imu_recording(tmp_path, "nogyro", hit_at_s=None, with_gyro=False)
     assert main(["replay", path]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no IMU signals" in err[0] and "gyro.x" in err[0]
+    assert len(err) == 1 and "no IMU signals" in err[0] and "gyro.y" in err[0]
+
+
+def _acc_gyro_y_at_100_hz(tmp_path, name: str, hit_at_s: float | None) -> str:
+    """What a cfclient user logs in one block: acc.x/y/z + gyro.y, 100 Hz."""
+    t = np.arange(300) / 100.0
+    rng = np.random.default_rng(2)
+    cols = {"t_s": t, **{f"acc.{a}": rng.normal(0.0, 2e-3, t.size) + (a == "z") for a in "xyz"},
+            "gyro.y": rng.normal(0.0, 0.1, t.size)}
+    if hit_at_s is not None:
+        i = int(hit_at_s * 100)
+        cols["acc.x"][i:i + 3] -= 3.0
+    return str(write_recording(tmp_path / name, {"imu": cols}, {}, (), source="cfclient"))
+
+
+def test_that_an_acc_and_gyro_y_log_replays_with_the_stuck_check_off_for_the_unlogged_channels(tmp_path, capsys):
+    path = _acc_gyro_y_at_100_hz(tmp_path, "hit", hit_at_s=2.0)
+    assert main(["replay", path]) == 0
+    out = capsys.readouterr().out
+    assert "gyro.x, gyro.z not logged: the core's stuck-sensor check is off for them" in out
+    assert "1 detection(s)" in out and "detection at t = 2.0" in out and "sensor_stuck" not in out
+    assert main(["replay", path, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["stuck_check_off_for"] == ["gyro.x", "gyro.z"] and doc["ticks"] == 300  # every 100 Hz sample a tick
+
+
+def test_that_one_bad_log_is_reported_and_the_others_still_replay(tmp_path, capsys):
+    good = _acc_gyro_y_at_100_hz(tmp_path, "good", hit_at_s=1.0)
+    bad = _imu_recording(tmp_path, "nogyro", hit_at_s=None, with_gyro=False)
+    assert main(["replay", bad, good]) == 2
+    got = capsys.readouterr()
+    assert "good: 1 detection(s)" in got.out
+    err = got.err.strip().splitlines()
+    assert len(err) == 1 and "nogyro" in err[0] and "no IMU signals" in err[0]
 
 
 def test_that_an_impact_threshold_out_of_range_is_refused(tmp_path, capsys):
@@ -70,17 +103,3 @@ def test_that_the_real_log00_flight_keeps_a_4x_margin(capsys):
     assert main(["replay", str(fixture("log00")), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["detections"] == [] and doc["threshold_g"] / doc["peak_statistic_g"] > 4.0
-
-
-def test_that_the_four_signal_log_analyze_takes_is_refused_naming_all_six_and_why(tmp_path, capsys):
-    n = 2000
-    t = np.arange(n) / 1000.0
-    rng = np.random.default_rng(2)
-    cols = {"t_s": t, **{f"acc.{a}": rng.normal(0.0, 2e-3, n) + (a == "z") for a in "xyz"},
-            "gyro.y": rng.normal(0.0, 0.1, n)}
-    path = str(write_recording(tmp_path / "four", {"imu": cols}, {}, (), source="cfclient"))
-    assert main(["replay", path]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1, err
-    assert "missing gyro.x, gyro.z" in err[0] and "acc.x, acc.y, acc.z, gyro.x, gyro.y, gyro.z" in err[0]
-    assert "sensor_stuck" in err[0]
