@@ -101,7 +101,28 @@ def parse_csv(path: Path, warn: list[str] | None = None) -> tuple[list[str], np.
         raise LogFormatError(str(path), None, f"bad data line: {_line_hint(exc)}") from None
     if data.shape[1] != len(cols):
         raise LogFormatError(str(path), None, f"rows have {data.shape[1]} fields, header has {len(cols)}")
+    if not np.isfinite(data[:, 0]).all():
+        k = int(np.flatnonzero(~np.isfinite(data[:, 0]))[0])
+        raise LogFormatError(str(path), None, f"line {k + 2}: {TIMESTAMP_COLUMN} is {data[k, 0]}, not a time in ms")
+    _warn_non_finite(path, names, data[:, 1:], warn)
     return names, unwrap_ticks_ms(data[:, 0]), data[:, 1:]
+
+
+def _warn_non_finite(path: Path, names: Sequence[str], rows: np.ndarray, warn: list[str] | None) -> None:
+    """NaN or inf samples are kept (they are what was logged) but never silently."""
+    bad = ~np.isfinite(rows)
+    for j in np.flatnonzero(bad.any(axis=0)):
+        k = int(np.flatnonzero(bad[:, j])[0])
+        _warn(f"{path}: {names[j]} has {int(bad[:, j].sum())} non-finite samples (first {rows[k, j]} at line {k + 2})",
+              warn)
+
+
+def _warn_reordered(path: Path, ts_ms: np.ndarray, warn: list[str] | None) -> None:
+    back = np.flatnonzero(np.diff(ts_ms) < 0)
+    if back.size:
+        k = int(back[0]) + 1
+        _warn(f"{path}: {back.size} timestamps go backwards (first at line {k + 2}: {ts_ms[k]:g} ms after "
+              f"{ts_ms[k - 1]:g} ms); the samples are read in time order", warn)
 
 
 def _line_hint(exc: ValueError) -> str:
@@ -127,7 +148,13 @@ def read_csv_files(
     groups: dict[tuple[str, ...], list[tuple[Path, np.ndarray, np.ndarray]]] = {}
     for p in sorted(paths):
         names, ts_ms, rows = parse_csv(p, warn)
+        _warn_reordered(p, ts_ms, warn)
         groups.setdefault(tuple(names), []).append((p, ts_ms, rows))
+    if meta is None and all(rows.shape[0] == 0 for parts in groups.values() for _, _, rows in parts):
+        # A recording may hold a block still empty; a bare cfclient log of headers only holds nothing.
+        first = sorted(paths)[0]
+        raise LogFormatError(str(first), None, "no samples: the file has its header line and no data"
+                             + ("" if len(paths) == 1 else f" (nor do the other {len(paths) - 1} files)"))
     blocks: list[Block] = []
     seen: dict[str, Path] = {}
     used_names: set[str] = set()

@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from host_tools.logs.cfcsv import looks_like_csv, read_csv_files
+from host_tools.logs.cfcsv import TIMESTAMP_COLUMN, looks_like_csv, read_csv_files
 from host_tools.errors import LogFormatError, UsageError
 from host_tools.logs.flightlog import Block, Event, FlightLog, jsonable
 from host_tools.logs.recording import RecordingWriter, is_recording, read_recording, write_recording
@@ -54,6 +54,11 @@ def detect_format(path: Path) -> str:
         return "usd"
     if not head:
         raise LogFormatError(str(path), 0, "empty file: not a uSD log, cfclient CSV, npz or recording")
+    first_line = head.split(b"\n", 1)[0].strip()
+    if b"," in first_line and all(32 <= c < 127 for c in first_line):
+        raise LogFormatError(
+            str(path), 0, f"a CSV whose header starts with {first_line.split(b',')[0].decode()!r}: a cfclient log "
+            f"CSV's first column is '{TIMESTAMP_COLUMN}' (ms since power-on)")
     raise LogFormatError(
         str(path), 0,
         f"unknown log format (first byte 0x{head[0]:02X}): expected a uSD log (0xBC), a cfclient CSV "

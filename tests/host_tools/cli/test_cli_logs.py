@@ -147,7 +147,9 @@ def test_that_a_success_plot_of_a_log_with_nan_imu_names_the_file_in_one_line(tm
     p.write_text("Timestamp," + ",".join(cols) + "\n" + "\n".join(rows) + "\n")
     assert main(["plot", "--kind", "success", str(p), "-o", str(tmp_path / "s.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"{p}: a non-finite (nan) impact speed" in err[0]
+    errors = [line for line in err if ": error: " in line]
+    assert len(errors) == 1 and f"{p}: a non-finite (nan) impact speed" in errors[0]
+    assert all("non-finite samples" in line for line in err if line not in errors)  # the NaNs were warned of
     assert not (tmp_path / "s.png").exists()
 
 

@@ -61,9 +61,10 @@ def test_that_a_bad_number_names_its_line(tmp_path):
         read_log(p)
 
 
-def test_that_a_header_without_timestamp_is_rejected(tmp_path):
+def test_that_a_header_without_timestamp_is_rejected_naming_the_column_it_wants(tmp_path):
     p = _write(tmp_path / "x.csv", "Time,acc.x\n1,2\n")
-    with pytest.raises(LogFormatError, match="unknown log format"):
+    with pytest.raises(LogFormatError, match="a CSV whose header starts with 'Time': a cfclient log CSV's first "
+                                             "column is 'Timestamp'"):
         read_log(p)
 
 
@@ -77,9 +78,32 @@ def test_that_cfclient_file_names_give_the_block_name(tmp_path):
     assert block_name_for(tmp_path / "imu.csv") == "imu"
 
 
-def test_that_a_header_only_file_is_an_empty_block(tmp_path):
-    log = read_log(_write(tmp_path / "imu.csv", "Timestamp,acc.x\n"))
-    assert log.block_of("acc.x").n == 0
+def test_that_a_header_only_file_is_refused_as_holding_no_samples(tmp_path):
+    with pytest.raises(LogFormatError, match="imu.csv: no samples: the file has its header line and no data"):
+        read_log(_write(tmp_path / "imu.csv", "Timestamp,acc.x\n"))
+
+
+def test_that_a_header_only_block_beside_others_is_an_empty_block(tmp_path):
+    log = read_log([_write(tmp_path / "imu.csv", "Timestamp,acc.x\n"), _write(tmp_path / "m.csv", "Timestamp,motor.m1\n10,1\n")])
+    assert log.block_of("acc.x").n == 0 and log.block_of("motor.m1").n == 1
+
+
+def test_that_nan_samples_are_read_with_a_warning_naming_the_column_and_line(tmp_path):
+    log = read_log(_write(tmp_path / "imu.csv", "Timestamp,acc.x,acc.y\n10,1,2\n20,nan,2\n30,nan,2\n"))
+    assert np.isnan(log.signal("acc.x")[1][1])
+    assert log.warnings == [f"{tmp_path / 'imu.csv'}: acc.x has 2 non-finite samples (first nan at line 3)"]
+
+
+def test_that_timestamps_going_backwards_are_reordered_with_a_warning(tmp_path):
+    log = read_log(_write(tmp_path / "imu.csv", "Timestamp,acc.x\n10,1\n30,3\n20,2\n"))
+    assert list(log.signal("acc.x")[1]) == [1, 2, 3]
+    assert log.warnings == [f"{tmp_path / 'imu.csv'}: 1 timestamps go backwards (first at line 4: 20 ms after 30 ms); "
+                            "the samples are read in time order"]
+
+
+def test_that_a_nan_timestamp_is_refused_naming_its_line(tmp_path):
+    with pytest.raises(LogFormatError, match="line 3: Timestamp is nan"):
+        read_log(_write(tmp_path / "imu.csv", "Timestamp,acc.x\n10,1\nnan,2\n"))
 
 
 @pytest.mark.parametrize(("body", "line", "fields"), [("10,1.0\n20,1,2\n", 2, 2), ("10,1,2\n20,1,2,3\n", 3, 4)])
