@@ -13,9 +13,11 @@ import math
 from pathlib import Path
 
 from host_tools.cli.log import load_logs
+from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
 from host_tools.plots import animation
 from host_tools.plots.flight import FORMATS as STILL_FORMATS
+from sim_harness.trial.config import ALPHA_RANGE_DEG
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--slow", type=float, default=1.0, help="play N times slower than real time (default 1)")
     parser.add_argument("--wall", type=float, default=None,
                         help="wall inclination for a flight log [deg] (default: the --sim trial's, else 0)")
+    parser.add_argument("--force", action="store_true", help=FORCE_HELP)
     parser.add_argument("--ignore-crc", action="store_true", help="read uSD logs whose CRC does not match")
 
 
@@ -38,6 +41,10 @@ def run(args: argparse.Namespace) -> int:
     if not still:
         animation.check_output(args.out)  # before any work: extension, folder, ffmpeg for MP4
     animation.check_slow(args.slow)
+    new_file(args.out, "-o", args.force)
+    lo, hi = ALPHA_RANGE_DEG
+    if args.wall is not None and not (math.isfinite(args.wall) and lo <= args.wall <= hi):
+        raise UsageError(f"--wall {args.wall:g}: outside {lo:g}..{hi:g} deg (0 vertical, -90 a ceiling, 90 a floor)")
     if still and args.sim:
         raise UsageError("--sim goes with an animation (.gif or .mp4), not a pose strip")
     (log,) = load_logs([args.recording], args.ignore_crc, "flipflap animate")

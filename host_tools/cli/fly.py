@@ -105,6 +105,11 @@ def requested_params(args: argparse.Namespace) -> dict[str, float]:
         if p.ctype in _INT_CTYPES and not float(value).is_integer():
             raise UsageError(f"{opt} {value:g}: must be a whole number ({p.ctype})")
         out[p.name] = value
+    arm, dur = out.get("flipflap.armDelay"), out.get("flipflap.duration")
+    if arm is not None and dur is not None and arm >= dur:
+        # the app refuses it too, but only after the params went out over the radio
+        raise UsageError(f"--{option_name('flipflap.armDelay')} {arm:g} s: must be below "
+                         f"--{option_name('flipflap.duration')} {dur:g} s (the detector would never arm)")
     return out
 
 

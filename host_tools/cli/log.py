@@ -16,6 +16,7 @@ import warnings
 from pathlib import Path
 from typing import Any, Sequence, Tuple, Union
 
+from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.logs.cfcsv import session_of
@@ -98,7 +99,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     conv.add_argument("file", metavar="FILE")
     conv.add_argument("--to", required=True, choices=("csv", "npz"), help="output format")
     conv.add_argument("-o", "--out", required=True, metavar="OUT", help="npz file, or folder for csv")
-    conv.add_argument("--force", action="store_true", help="replace OUT if it exists")
+    conv.add_argument("--force", action="store_true", help=FORCE_HELP)
     conv.add_argument("--ignore-crc", action="store_true", help="read a uSD log whose CRC does not match")
     conv.set_defaults(_action=_convert)
 
@@ -154,9 +155,9 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _convert(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    if out.exists() and not args.force:
-        raise UsageError(f"{out} exists; choose another -o or add --force")
+    out = new_file(args.out, "-o", args.force)
+    if args.to == "npz" and out.suffix.lower() != ".npz":
+        raise UsageError(f"-o {out}: an npz log's name must end in .npz (got {out.suffix or 'no extension'!r})")
     if not out.parent.exists():
         raise UsageError(f"{out}: folder {out.parent} does not exist")
     (log,) = load_logs([args.file], args.ignore_crc, "flipflap log convert")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
+from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.errors import UsageError
 from host_tools.analysis.metrics import trial_metrics
@@ -28,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sim", metavar="SIM", help="a simulated trial to draw over the first flight, in every "
                         "panel (a `sim -o` folder: each trial inside)")
     parser.add_argument("-o", "--out", required=True, metavar="OUT", help=f"output file ({' or '.join(FORMATS)})")
+    parser.add_argument("--force", action="store_true", help=FORCE_HELP)
     parser.add_argument("--kind", choices=("trial", "success"), default="trial", help="what to plot")
     parser.add_argument("--full", action="store_true", help="--kind trial: the whole log, not the maneuver")
     parser.add_argument("--bins", type=int, default=6, help="speed bins for --kind success")
@@ -39,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.out}: output must end in {' or '.join(FORMATS)}")
     if args.bins < 1:
         raise UsageError(f"--bins must be >= 1, got {args.bins}")
+    new_file(args.out, "-o", args.force)
     files = trial_paths(args.files)
     logs = load_logs(files, args.ignore_crc, "flipflap plot")
     if args.kind == "success":

@@ -200,8 +200,12 @@ def _add_view_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_view_arguments(args: argparse.Namespace) -> None:
-    """Refuse a bad --animate/--slow before anything runs."""
+    """Refuse a bad --animate/--slow, and a flag that would do nothing, before anything runs."""
     animation.check_slow(args.slow)
+    if args.slow != 1.0 and args.animate is None:
+        raise UsageError("--slow goes with --animate (it sets the animation's speed)")
+    if args.force and args.out is None:
+        raise UsageError("--force goes with -o (it lets sim write into a non-empty folder)")
     if args.animate is not None:
         animation.check_output(args.animate)
 

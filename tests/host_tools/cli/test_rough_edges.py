@@ -35,3 +35,62 @@ def test_that_a_csv_without_timestamp_says_which_column_it_wants(tmp_path, capsy
     assert main(["log", "info", p]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "header starts with 'time'" in err[0] and "'Timestamp'" in err[0]
+
+
+def _one_error(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_that_sim_slow_without_animate_is_refused(capsys):
+    assert main(["sim", "--strategy", "flip", "--slow", "4"]) == 2
+    assert "--slow goes with --animate" in _one_error(capsys)
+
+
+def test_that_sim_force_without_an_output_folder_is_refused(capsys):
+    assert main(["sim", "--strategy", "flip", "--force"]) == 2
+    assert "--force goes with -o" in _one_error(capsys)
+
+
+def test_that_animate_refuses_a_wall_outside_the_simulations_range(tmp_path, capsys):
+    p = _csv(tmp_path / "imu.csv", "Timestamp,acc.x\n10,1\n")
+    assert main(["animate", p, "-o", str(tmp_path / "a.gif"), "--wall", "200"]) == 2
+    assert "--wall 200: outside -90..90 deg" in _one_error(capsys)
+
+
+def test_that_log_convert_to_npz_refuses_a_name_of_another_format(tmp_path, capsys):
+    p = _csv(tmp_path / "imu.csv", "Timestamp,acc.x\n10,1\n")
+    assert main(["log", "convert", p, "--to", "npz", "-o", str(tmp_path / "x.csv")]) == 2
+    assert "must end in .npz" in _one_error(capsys)
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_that_plot_refuses_to_overwrite_an_existing_file_unless_forced(tmp_path, capsys):
+    from logs_fixtures import synthetic_trial
+    from host_tools.logs.logio import write_recording
+
+    log = synthetic_trial()
+    rec = str(write_recording(tmp_path / "t", {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, log.meta,
+                              log.events, source="sim"))
+    out = tmp_path / "p.png"
+    out.write_bytes(b"earlier")
+    assert main(["plot", rec, "-o", str(out)]) == 2
+    assert "exists; choose another or add --force" in _one_error(capsys) and out.read_bytes() == b"earlier"
+    assert main(["plot", rec, "-o", str(out), "--force"]) == 0 and out.read_bytes() != b"earlier"
+
+
+def test_that_animate_refuses_to_overwrite_an_existing_file_unless_forced(tmp_path, capsys):
+    out = tmp_path / "a.gif"
+    out.write_bytes(b"earlier")
+    p = _csv(tmp_path / "imu.csv", "Timestamp,acc.x\n10,1\n")
+    assert main(["animate", p, "-o", str(out)]) == 2
+    assert "exists; choose another or add --force" in _one_error(capsys)
+
+
+def test_that_fly_refuses_an_arm_delay_not_below_the_duration_before_the_radio(tmp_path, capsys):
+    argv = ["fly", "--uri", "radio://0/80/2M/E7E7E7E7E7", "--strategy", "flip-and-flap", "--pitch", "30",
+            "--thrust", "0.447", "--duration", "1.5", "--kd", "1.2", "--arm-delay", "1.5", "-o", str(tmp_path / "r")]
+    assert main(argv) == 2
+    assert "--arm-delay 1.5 s: must be below --duration 1.5 s" in _one_error(capsys)
+    assert not (tmp_path / "r").exists()
