@@ -18,8 +18,10 @@ returns the compiled module (`.ffi`, `.lib`), building it first when needed:
   `~/.cache/flipflap/cffi` (never inside the installed package).
 
 No C compiler and missing sources are two different one-line errors (`CompilerMissingError`,
-`SourcesMissingError`: the CLI prints them and exits 2); a compiler that fails on present sources is
-a bug and raises `CompileError` with the compiler's message. All three are ImportErrors, so a caller
+`SourcesMissingError`: the CLI prints them and exits 2); so is a compiler that cannot build a one-line
+file including Python.h (`CompilerFailedError`: a broken CC, no python3-dev), tried before the real
+build and named with its command and the missing header. A compiler that fails on present sources
+after that is a bug and raises `CompileError` with the compiler's message. All three are ImportErrors, so a caller
 with a pure-Python fallback catches ImportError.
 """
 
@@ -33,6 +35,7 @@ import os
 import re
 import shlex
 import shutil
+import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -74,6 +77,10 @@ class SourcesMissingError(BuildError, UsageError):
 
 class CacheDirError(BuildError, UsageError):
     """The cache folder cannot be made or written (a bad FLIPFLAP_CACHE_DIR, a read-only home)."""
+
+
+class CompilerFailedError(BuildError, UsageError):
+    """The compiler cannot build a one-line file including Python.h: this machine's setup, not our C."""
 
 
 class CompileError(BuildError):
@@ -125,6 +132,34 @@ def _compiler() -> str | None:
         if shutil.which(cand):
             return cand
     return None
+
+
+def check_compiler(include_dir: str | None = None) -> None:
+    """Compile a file holding only `#include <Python.h>` with the compiler the build will run ($CC,
+    else Python's own CC); CompilerFailedError (one line: the compiler, the command, the missing
+    header) when that fails."""
+    include = include_dir if include_dir is not None else sysconfig.get_paths()["include"]
+    words = shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")
+    with tempfile.TemporaryDirectory(prefix="flipflap-cc-") as d:
+        src = Path(d) / "probe.c"
+        src.write_text("#include <Python.h>\nint ffProbe(void) { return 0; }\n")
+        cmd = [*words, "-I", include, "-c", str(src), "-o", str(Path(d) / "probe.o")]
+        try:
+            r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise CompilerFailedError(f"the C compiler {words[0]!r} cannot run ({exc}): set CC to a working compiler") from None
+    if r.returncode == 0:
+        return
+    shown = shlex.join([*words, "-I", include, "-c", "probe.c"])  # the temporary paths say nothing
+    header = re.search(r"fatal error: ([^:\s]+): No such file", r.stderr)
+    if header:
+        raise CompilerFailedError(
+            f"the C compiler {words[0]!r} cannot find {header.group(1)} in {include} (command: {shown}): "
+            "install the Python development headers (Debian/Ubuntu: apt install python3-dev)")
+    first = next((ln.strip() for ln in r.stderr.splitlines() if ln.strip()), "no message")
+    raise CompilerFailedError(
+        f"the C compiler {words[0]!r} failed (exit {r.returncode}, {first}) on a file holding only "
+        f"#include <Python.h> (command: {shown}): set CC to a working compiler")
 
 
 def cdef_text(ext: Extension) -> str:
@@ -182,6 +217,7 @@ def build(ext: Extension, variant: str = "release") -> Path:
     if _compiler() is None:
         raise CompilerMissingError(
             f"no C compiler found (set CC or install gcc): {ext.what} is compiled at first use")
+    check_compiler()
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
