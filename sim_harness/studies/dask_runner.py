@@ -113,14 +113,28 @@ def _host_port(scheduler: str) -> tuple[str, int] | None:
     return host, int(port)
 
 
+#: A Dask scheduler greets a new connection first (its handshake, one message of its TCP comm:
+#: a uint64 little-endian length, then the frames); a message longer than this is not one.
+_GREETING_MAX_BYTES = 1 << 20
+
+
 def probe(scheduler: str) -> bool:
-    """Fail at once on a refused port or an unknown host; True when something accepted the
-    connection (Dask's own connect waits its whole timeout on either, 6.5-9.2 s as a process)."""
+    """Fail at once on a refused port, an unknown host, or a server that is not Dask; True when a
+    Dask-like greeting came back. Dask's own connect waits its whole timeout on the first two (6.5-9.2
+    s as a process) and forever on a server that accepts and says nothing (an HTTP server, a silent
+    port): its handshake read has no timeout of its own."""
     hp = _host_port(scheduler)
     if hp is None:
         return False
     try:
-        socket.create_connection(hp, timeout=CONNECT_TIMEOUT_S).close()
+        with socket.create_connection(hp, timeout=CONNECT_TIMEOUT_S) as sock:
+            sock.settimeout(CONNECT_TIMEOUT_S)
+            try:
+                head = sock.recv(8)
+            except socket.timeout:
+                raise UsageError(f"scheduler {scheduler}: something accepted the connection but sent nothing "
+                                 f"within {CONNECT_TIMEOUT_S:g} s; a Dask scheduler greets at once "
+                                 f"(is this the scheduler's port, 8786 by default?)") from None
     except socket.gaierror as exc:
         raise UsageError(f"scheduler {scheduler}: unknown host {hp[0]!r} ({exc.strerror})") from None
     except ConnectionRefusedError:
@@ -128,6 +142,9 @@ def probe(scheduler: str) -> bool:
                          f"(is `dask scheduler` running there?)") from None
     except OSError as exc:
         raise UsageError(f"scheduler {scheduler}: unreachable ({exc.strerror or type(exc).__name__})") from None
+    if len(head) < 8 or not 0 < int.from_bytes(head, "little") <= _GREETING_MAX_BYTES:
+        raise UsageError(f"scheduler {scheduler}: something at this address answered but is not a Dask "
+                         f"scheduler (its first bytes {head[:8]!r}); give the scheduler's tcp://host:8786")
     return True
 
 

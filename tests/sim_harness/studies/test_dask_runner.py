@@ -235,6 +235,34 @@ def test_that_a_server_that_is_not_dask_is_named_so_not_as_a_huge_allocation() -
     assert "EiB" not in text and "\n" not in text
 
 
+@pytest.mark.parametrize("kind", ["silent", "http"])
+def test_that_a_server_that_accepts_and_waits_fails_within_seconds_in_one_line(kind: str) -> None:
+    # Dask's handshake read has no timeout: at such a server `sweep --scheduler` hung (120 s, 400 s).
+    import http.server
+    import socket
+    import threading
+
+    if kind == "http":
+        srv = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+        threading.Thread(target=srv.serve_forever, daemon=True).start()
+        port, stop = srv.server_address[1], srv.shutdown
+    else:
+        sock = socket.socket()
+        sock.bind(("127.0.0.1", 0))
+        sock.listen(4)
+        port, stop = sock.getsockname()[1], sock.close
+    address = f"tcp://127.0.0.1:{port}"
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(UsageError) as err:
+            open_runner(1, address, needs_core=False)
+    finally:
+        stop()
+    assert time.monotonic() - t0 < 2 * dask_runner.CONNECT_TIMEOUT_S
+    text = str(err.value)
+    assert f"{address}: something accepted the connection but sent nothing within" in text and "\n" not in text
+
+
 def _ignores_sigint() -> bool:
     return signal.getsignal(signal.SIGINT) == signal.SIG_IGN
 
