@@ -19,7 +19,7 @@ from typing import Any, Sequence, Tuple, Union
 from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog, jsonable
-from host_tools.logs.cfcsv import session_of
+from host_tools.logs.cfcsv import looks_like_csv, session_of
 from host_tools.logs.logio import detect_format, read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
@@ -34,6 +34,18 @@ def _field_text(event: str, key: str, value: Any) -> str:
             and float(value).is_integer() and 0 <= int(value) < len(PHASES):
         return f"{int(value)} ({PHASES[int(value)]})"
     return str(value)
+
+
+def _holds_cfclient_csv(folder: Path) -> bool:
+    """A sweep's trials.csv beside `sim -o` recordings is not a log: only cfclient CSVs count."""
+    for p in folder.glob("*.csv"):
+        try:
+            with open(p, "rb") as f:
+                if looks_like_csv(f.read(64)):
+                    return True
+        except OSError:
+            return True  # read_log names the problem
+    return False
 
 
 #: One flight: a path, or the cfclient block files of one logging session.
@@ -56,7 +68,7 @@ def trial_paths(paths: Sequence[str]) -> list[Flight]:
     sessions: dict[str, int] = {}
     for p in paths:
         folder = Path(p)
-        if folder.is_dir() and not is_recording(folder) and not any(folder.glob("*.csv")):
+        if folder.is_dir() and not is_recording(folder) and not _holds_cfclient_csv(folder):
             inside = sorted(str(c) for c in folder.iterdir() if is_recording(c))
             if inside:
                 out.extend(inside)

@@ -115,6 +115,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--impact-acc", default=None, help="detector thresholds [g] (default: the core's)")
     add_common_arguments(p)
     p.add_argument("--out", type=Path, default=Path("out/sweep"), help="output folder, resumable (default: %(default)s)")
+    p.add_argument("--force", action="store_true", help="write into an --out folder that holds other files and no sweep")
     p.add_argument("--plots", default="png", help="plot formats: png,svg,pdf or 'none' (default: %(default)s)")
 
 
@@ -203,7 +204,7 @@ def _run(args: argparse.Namespace) -> int:
     plan = build_plan(args)
     formats = plot_formats(args.plots)
     res = sweep.run_sweep(plan, args.out, jobs=args.jobs, progress=not args.no_progress,
-                          scheduler=args.scheduler)
+                          scheduler=args.scheduler, force=args.force)
     summary = json.loads((args.out / sweep.SUMMARY_JSON).read_text())
     for note in res.notes:
         print(f"flipflap sweep: note: {note}", file=sys.stderr)

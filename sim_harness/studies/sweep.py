@@ -173,17 +173,29 @@ def _prepare(plan: SweepPlan, out_dir: Path | None, preflight: Callable[[TrialSp
     return points, nominal, existing, todo, fingerprint
 
 
+def check_foreign(out_dir: Path, force: bool) -> None:
+    """UsageError when out_dir holds files and no sweep's plan, unless force: a sweep's table there
+    would sit beside what another command wrote (and resuming reads only its own folder)."""
+    if force or not out_dir.is_dir() or (out_dir / PLAN_JSON).exists():
+        return
+    other = sorted(p.name for p in out_dir.iterdir())
+    if other:
+        raise UsageError(f"{out_dir}: holds {len(other)} entries ({', '.join(other[:3])}{' ...' if len(other) > 3 else ''}) "
+                         "and no sweep; choose another --out or add --force (the sweep is written beside them)")
+
+
 def run_sweep(plan: SweepPlan, out_dir: Path | None, jobs: int | None = None,
               trial_fn: TrialFn = run_spec, progress: bool = True,
               preflight: Callable[[TrialSpec], None] | None = None,
-              scheduler: str | None = None) -> SweepRun:
+              scheduler: str | None = None, force: bool = False) -> SweepRun:
     """Validate, resume, run the missing trials, and write the summary.
 
     All validation (plan, folder, resume fingerprint, every trial's config
     through `preflight`, by default validate_spec for the real simulation)
     happens before the first trial. With out_dir None the sweep runs in
     memory only. `scheduler`: run on a Dask cluster instead of `jobs` local
-    processes (runner.open_runner); the rows are the same.
+    processes (runner.open_runner); the rows are the same. An out_dir that holds
+    files but no sweep (a `sim -o` folder's recordings) is refused unless `force`.
     """
     if preflight is None and trial_fn is run_spec:
         preflight = validate_spec
@@ -193,6 +205,7 @@ def run_sweep(plan: SweepPlan, out_dir: Path | None, jobs: int | None = None,
         raise UsageError(f"jobs: {jobs}, must be >= 1")
     created = out_dir is not None and not out_dir.exists()
     if out_dir is not None:
+        check_foreign(out_dir, force)
         ensure_folder(out_dir, str(out_dir))
     try:
         notes: list[str] = []

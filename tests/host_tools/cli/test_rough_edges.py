@@ -94,3 +94,20 @@ def test_that_fly_refuses_an_arm_delay_not_below_the_duration_before_the_radio(t
     assert main(argv) == 2
     assert "--arm-delay 1.5 s: must be below --duration 1.5 s" in _one_error(capsys)
     assert not (tmp_path / "r").exists()
+
+
+def test_that_sweep_refuses_an_out_folder_of_sim_recordings_unless_forced(tmp_path, capsys):
+    out = tmp_path / "sim"
+    assert main(["sim", "--strategy", "flip", "-o", str(out)]) == 0
+    capsys.readouterr()
+    sweep = ["sweep", "--speeds", "1", "--walls", "0", "--strategies", "flip", "--trials", "1", "--jobs", "1",
+             "--plots", "none", "--no-progress", "--out", str(out)]
+    assert main(sweep) == 2
+    err = _one_error(capsys)
+    assert "holds 3 entries (flip, flip-poses.png, flip.png) and no sweep" in err and "--force" in err
+    assert not (out / "trials.csv").exists()
+    assert main([*sweep, "--force"]) == 0
+    capsys.readouterr()
+    # the sweep's trials.csv beside the recordings is not taken for a cfclient log
+    assert main(["analyze", str(out), "--json"]) == 0
+    assert '"n": 1' in capsys.readouterr().out
