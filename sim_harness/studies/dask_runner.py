@@ -19,7 +19,7 @@ import socket
 from typing import Any, Iterable, Mapping
 
 from host_tools.errors import UsageError
-from sim_harness.studies.runner import OnDone, Progress, WorkersLost, _run_chunk, chunk_size, chunked
+from sim_harness.studies.execution import OnDone, Progress, WorkersLost, _run_chunk, chunk_size, chunked
 from sim_harness.studies.specs import TrialFn, TrialSpec
 
 try:

@@ -274,3 +274,11 @@ def test_that_a_local_clusters_workers_leave_ctrl_c_to_the_client() -> None:
         assert list(runner.client.run(_ignores_sigint).values()) == [True, True]
     finally:
         runner.close()
+
+
+def test_that_the_two_runners_do_not_import_each_other() -> None:
+    import ast
+
+    src = Path(dask_runner.__file__).read_text()
+    imported = {n.module for n in ast.walk(ast.parse(src)) if isinstance(n, ast.ImportFrom)}
+    assert "sim_harness.studies.runner" not in imported and "sim_harness.studies.execution" in imported
