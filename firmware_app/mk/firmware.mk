@@ -14,7 +14,7 @@ URI ?=
 
 ifneq ($(filter firmware flash,$(MAKECMDGOALS)),)
 ifeq ($(wildcard $(CRAZYFLIE_BASE)/tools/make/oot.mk),)
-$(error no crazyflie-firmware checkout at $(CRAZYFLIE_BASE): git clone --recursive https://github.com/bitcraze/crazyflie-firmware ../crazyflie-firmware)
+$(error no crazyflie-firmware checkout at $(CRAZYFLIE_BASE): git clone --recursive https://github.com/bitcraze/crazyflie-firmware $(CRAZYFLIE_BASE))
 endif
 endif
 

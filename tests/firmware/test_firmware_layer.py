@@ -270,7 +270,8 @@ def test_that_make_without_a_checkout_says_in_one_line_how_to_get_one(goal: str,
     assert done.returncode == 2
     out = (done.stdout + done.stderr).strip().splitlines()
     assert len(out) == 1, out
-    assert "git clone --recursive https://github.com/bitcraze/crazyflie-firmware ../crazyflie-firmware" in out[0]
+    # into the folder it looked at, not another one (issue 22)
+    assert f"git clone --recursive https://github.com/bitcraze/crazyflie-firmware {tmp_path / 'none'}" in out[0]
 
 
 # A stand-in for the firmware's tools/make/oot.mk: each build appends the app-config it
