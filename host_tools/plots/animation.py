@@ -75,6 +75,24 @@ def frame_times(tracks: Sequence[Track], fps: float = FPS, slow: float = 1.0, al
     return lo + np.arange(n) / (fps * slow)
 
 
+#: Phases after which a held foot is a re-catch, not the hold the phase name suggests.
+_OFF_PHASES = ("detached", "bounced")
+
+
+def caption_text(tr: Track, k: int) -> str:
+    """The frame's caption: only what the track holds. A simulated chain has the foot's position and
+    hold; a flight log has a pitch and the phases, so its caption says the drawing's foot is assumed."""
+    rel = f" (contact {tr.t_s[k] - tr.contact_t_s:+.3f} s)" if tr.contact_t_s is not None else ""
+    phase = tr.phase_at(float(tr.t_s[k]))
+    if tr.kind != "chain":
+        return f"t = {tr.t_s[k]:.3f} s{rel}\nphase {phase}, pitch {math.degrees(tr.pitch_rad[k]):.0f} deg, foot not logged"
+    if tr.held[k]:
+        foot = "foot caught again" if phase in _OFF_PHASES else "foot held"
+    else:
+        foot = f"foot free, {float(tr.legs_m[k, -1] @ wall_dirs(tr.wall_alpha_rad)[1]) * 100:.0f} cm off the wall"
+    return f"t = {tr.t_s[k]:.3f} s{rel}\nphase {phase}, theta {tr.theta_deg[k] % 360.0:.0f} deg, {foot}"
+
+
 @dataclass
 class _Panel:
     tr: Track
@@ -99,13 +117,7 @@ class _Panel:
         center = view_center(tr, k)
         frame_axes(self.ax, center)
         self.wall.update(center)
-        rel = f" (contact {t - tr.contact_t_s:+.3f} s)" if tr.contact_t_s is not None else ""
-        if tr.held[k]:
-            foot = "foot held"
-        else:
-            foot = f"foot free, {float(tr.legs_m[k, -1] @ wall_dirs(tr.wall_alpha_rad)[1]) * 100:.0f} cm off the wall"
-        self.caption.set_text(f"t = {tr.t_s[k]:.3f} s{rel}\nphase {tr.phase_at(float(tr.t_s[k]))}, "
-                              f"theta {tr.theta_deg[k] % 360.0:.0f} deg, {foot}")
+        self.caption.set_text(caption_text(tr, k))
         if self.bar is not None and self.bar_text is not None and tr.demand_N is not None and tr.capacity_N:
             d = float(tr.demand_N[k])
             self.bar.set_width(min(d, BAR_SPAN * tr.capacity_N))

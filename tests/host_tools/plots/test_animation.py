@@ -6,7 +6,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import dataclasses  # noqa: E402
+import math  # noqa: E402
+
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from host_tools.plots.animation import _subtitle, animation_figure  # noqa: E402
@@ -62,3 +66,30 @@ def test_that_the_bar_reads_what_the_magnet_holds_at_the_frame_when_the_log_has_
         assert f"holds {held:.2f} N" in text and "pull-off 1.00 N" in text and held < 0.9
     finally:
         plt.close(fig)
+
+
+def test_that_a_flight_logs_caption_states_only_the_logged_pitch_and_phase_never_a_foot_position():
+    from host_tools.plots.animation import caption_text
+
+    tr = track_from_log(synthetic_trial(with_app=False), label="flight")
+    assert tr.kind == "rigid"
+    for k in range(0, tr.t_s.size, 50):
+        text = caption_text(tr, k)
+        assert "off the wall" not in text and "foot held" not in text
+        assert text.endswith(f"pitch {math.degrees(tr.pitch_rad[k]):.0f} deg, foot not logged")
+
+
+def test_that_a_simulated_foot_held_again_after_the_detachment_is_captioned_a_re_catch():
+    from sim_harness.trial.config import TrialConfig
+    from sim_harness.trial.run import run_trial
+
+    from host_tools.plots.animation import caption_text
+
+    res = run_trial(TrialConfig(strategy="flip", v0_mps=1.0), record=True)
+    tr = track_from_log(res.log, label="sim")
+    t_off = tr.seg.first("detached")
+    assert tr.kind == "chain" and t_off is not None
+    k = tr.index(t_off + 0.05)
+    caught = dataclasses.replace(tr, held=np.ones_like(tr.held))  # the foot caught the wall again there
+    assert caption_text(caught, k).endswith("foot caught again")
+    assert "foot held" in caption_text(caught, tr.index(tr.contact_t_s + 0.01))
