@@ -169,7 +169,8 @@ def run(args: argparse.Namespace) -> int:
             m = res.metrics
             print(f"{cfg.strategy}: {res.outcome} ({res.reason}); peak magnet demand "
                   f"{m['peak_magnet_demand_N']:.2f} N, peak pitch rate {m['peak_pitch_rate_dps']:.0f} deg/s, "
-                  f"thrust on {m['thrust_on_s']:.2f} s, {m['electrical_energy_J']:.1f} J", flush=True)
+                  f"after the impact: rear thrust on {m['thrust_on_s']:.2f} s, motors' electrical energy "
+                  f"{m['electrical_energy_J']:.1f} J", flush=True)
         if out is not None and write_error is None:
             try:
                 _write(out, res)

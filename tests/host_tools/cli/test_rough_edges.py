@@ -111,3 +111,9 @@ def test_that_sweep_refuses_an_out_folder_of_sim_recordings_unless_forced(tmp_pa
     # the sweep's trials.csv beside the recordings is not taken for a cfclient log
     assert main(["analyze", str(out), "--json"]) == 0
     assert '"n": 1' in capsys.readouterr().out
+
+
+def test_that_sims_summary_says_its_thrust_time_and_energy_count_from_the_impact(capsys):
+    assert main(["sim", "--strategy", "flip-and-flap", "--v0", "1"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert "after the impact: rear thrust on " in line and " s, motors' electrical energy " in line and line.endswith(" J")
