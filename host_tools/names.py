@@ -93,6 +93,12 @@ FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("stateEstimate.roll", "FLOAT", "deg", "estimator roll"),
     Var("stateEstimate.pitch", "FLOAT", "deg", "estimator pitch (nose up positive)"),
     Var("stateEstimate.yaw", "FLOAT", "deg", "estimator yaw"),
+    # The estimator's position and velocity, world frame (src/modules/src/stabilizer.c:737-757 at the
+    # pinned firmware): with a positioning deck they give the impact speed without integrating acc.
+    Var("stateEstimate.x", "FLOAT", "m", "estimator position x (world)"),
+    Var("stateEstimate.y", "FLOAT", "m", "estimator position y (world)"),
+    Var("stateEstimate.vx", "FLOAT", "m/s", "estimator velocity x (world)"),
+    Var("stateEstimate.vy", "FLOAT", "m/s", "estimator velocity y (world)"),
     Var("motor.m1", "UINT16", "", "motor 1 (front right) PWM ratio 0..65535"),
     Var("motor.m2", "UINT16", "", "motor 2 (rear right) PWM ratio 0..65535"),
     Var("motor.m3", "UINT16", "", "motor 3 (rear left) PWM ratio 0..65535"),

@@ -2,9 +2,11 @@
 
 - impact time: the segmentation's impact instant.
 - impact speed: the simulation's v0 when the log's metadata holds it, else the
-  horizontal specific force (acc in the pitch plane, rotated by the pitch)
-  integrated from the start of the approach to the impact, assuming the
-  vehicle was still at that start.
+  estimator's horizontal velocity (stateEstimate.vx, .vy) just before the impact,
+  else its position's change over the last POSITION_SPAN_S, else (an estimate, said
+  so) the horizontal specific force (acc in the pitch plane, rotated by the pitch)
+  integrated from the start of the approach to the impact, assuming the vehicle
+  was still at that start.
 - flip apex pitch: the pitch at the flip's first turning point after the impact, the apex
   (signed: which way it flips depends on the airframe), from the app's tracked
   pitch (not folded at 90 deg), else the pitch at impact plus integrated
@@ -31,6 +33,11 @@ APPROACH_MAX_S = 3.0
 #: the flip's peak is looked for up to this long after the flap's start (the turn is sampled)
 FLIP_END_MARGIN_S = 0.05
 _META_CONTAINERS = ("config", "trial", "cfg", "params")
+#: The position's change over this span before the impact gives the speed: 5 samples at 100 Hz,
+#: and the deceleration of the impact itself lies after it.
+POSITION_SPAN_S = 0.05
+#: Every impact speed not measured says so by starting with this word.
+ESTIMATED = "estimated:"
 
 
 @dataclass(frozen=True)
@@ -161,6 +168,9 @@ def _impact_speed(log: FlightLog, seg: Segmentation) -> tuple[float | None, str]
     t_imp = seg.impact_t_s
     if t_imp is None:
         return None, "no impact found"
+    measured = _estimator_speed(log, t_imp)
+    if measured is not None:
+        return measured
     if not (log.has(Sig.ACC[0]) and log.has(Sig.ACC[2])):
         return None, f"needs {Sig.ACC[0]} and {Sig.ACC[2]}"
     t, ax = log.signal(Sig.ACC[0])
@@ -189,7 +199,33 @@ def _impact_speed(log: FlightLog, seg: Segmentation) -> tuple[float | None, str]
     # body x = (cos, sin), body z = (-sin, cos) in (forward, up) with pitch nose-up positive
     a_fwd = G0_MPS2 * (axw * np.cos(th) - azw * np.sin(th))
     v = float(np.sum(0.5 * (a_fwd[1:] + a_fwd[:-1]) * np.diff(tw)))
-    return abs(v), f"integrated horizontal specific force {why}, assumed still there; pitch from {src}"
+    return abs(v), f"{ESTIMATED} integrated horizontal specific force {why}, assumed still there; pitch from {src}"
+
+
+def _estimator_speed(log: FlightLog, t_imp: float) -> tuple[float, str] | None:
+    """The horizontal speed the estimator had just before the impact, from its velocity, else its position."""
+    vx, vy = Sig.VELOCITY
+    if log.has(vx):
+        t, v = log.signal(vx)
+        k = int(np.searchsorted(t, t_imp, side="left")) - 1  # the last sample before the spike
+        if k >= 0:
+            w = float(np.interp(t[k], *log.signal(vy))) if log.has(vy) else 0.0
+            used = f"{vx}, {vy}" if log.has(vy) else vx
+            return float(np.hypot(v[k], w)), f"{used} at t = {t[k]:.3f} s, just before the impact"
+    px, py = Sig.POSITION
+    if log.has(px):
+        t, x = log.signal(px)
+        k = int(np.searchsorted(t, t_imp, side="left")) - 1
+        k0 = int(np.searchsorted(t, t_imp - POSITION_SPAN_S, side="left"))
+        if k >= 0 and k0 < k and t[k] > t[k0]:
+            dy = 0.0
+            if log.has(py):
+                ty, y = log.signal(py)
+                dy = float(np.interp(t[k], ty, y) - np.interp(t[k0], ty, y))
+            used = f"{px}, {py}" if log.has(py) else px
+            speed = float(np.hypot(x[k] - x[k0], dy) / (t[k] - t[k0]))
+            return speed, f"{used} change over {t[k] - t[k0]:.3f} s before the impact"
+    return None
 
 
 def _thrust_on(log: FlightLog, t_imp: float | None) -> tuple[float | None, str]:

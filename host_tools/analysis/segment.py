@@ -54,6 +54,8 @@ class Sig:
     ACC = tuple(_known(f"acc.{a}") for a in "xyz")
     GYRO = tuple(_known(f"gyro.{a}") for a in "xyz")
     PITCH = _known("stateEstimate.pitch")
+    POSITION = (_known("stateEstimate.x"), _known("stateEstimate.y"))
+    VELOCITY = (_known("stateEstimate.vx"), _known("stateEstimate.vy"))
     MOTORS = tuple(_known(f"motor.m{i}") for i in range(1, 5))
     REAR_MOTORS = (MOTORS[1], MOTORS[2])  # M2 + M3, the pair the flap drives
 

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from host_tools.analysis.metrics import find_meta, trial_metrics
+from host_tools.logs.flightlog import FlightLog
 from logs_fixtures import SYNTHETIC_V0_MPS as V0_TRUE
 from logs_fixtures import fixture, synthetic_trial
 
@@ -132,3 +134,33 @@ def test_that_log30s_pitch_is_not_a_gyro_integral_over_the_whole_flight():
 
     t, p, src = pitch_deg(fixture_log("log30"), None)
     assert "integrated" not in src
+
+
+def _with_block(log, block):
+    blocks = {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}
+    blocks["state"] = block
+    return FlightLog.from_blocks(blocks, source="cfclient")
+
+
+def test_that_the_impact_speed_comes_from_the_logged_estimator_velocity_when_there():
+    base = synthetic_trial(with_app=False)
+    t = np.arange(0.0, 2.6, 0.01)
+    v = np.where(t < 0.85, 1.2, 0.0)
+    m = trial_metrics(_with_block(base, {"t_s": t, "stateEstimate.vx": v, "stateEstimate.vy": 0.5 + 0 * t}))
+    assert m.impact_speed_mps == pytest.approx(1.3)  # hypot(1.2, 0.5)
+    assert m.impact_speed_method.startswith("stateEstimate.vx, stateEstimate.vy at t = 0.84")
+
+
+def test_that_the_impact_speed_comes_from_the_logged_position_without_a_velocity():
+    base = synthetic_trial(with_app=False)
+    t = np.arange(0.0, 2.6, 0.01)
+    x = np.minimum(t, 0.85) * 1.5
+    m = trial_metrics(_with_block(base, {"t_s": t, "stateEstimate.x": x}))
+    assert m.impact_speed_mps == pytest.approx(1.5)
+    assert "stateEstimate.x change over 0.0" in m.impact_speed_method
+
+
+def test_that_an_impact_speed_from_the_accelerometer_is_flagged_as_estimated():
+    m = trial_metrics(synthetic_trial(with_app=False))
+    assert m.impact_speed_mps == pytest.approx(V0_TRUE, rel=0.05)
+    assert m.impact_speed_method.startswith("estimated: integrated horizontal specific force")
