@@ -33,9 +33,12 @@ APPROACH_MAX_S = 3.0
 #: the flip's peak is looked for up to this long after the flap's start (the turn is sampled)
 FLIP_END_MARGIN_S = 0.05
 _META_CONTAINERS = ("config", "trial", "cfg", "params")
-#: The position's change over this span before the impact gives the speed: 5 samples at 100 Hz,
-#: and the deceleration of the impact itself lies after it.
+#: The position's change over this span before the impact gives the speed: 5 samples at 100 Hz.
 POSITION_SPAN_S = 0.05
+#: ... ending this long before the impact's spike: the contact comes up to one 100 Hz tick before
+#: the tick that sees it, and the firmware's 30 Hz acc filter delays the spike a few ms more (the
+#: model at 2 m/s: contact at 0.799 s, spike at 0.810 s, the speed already down to 0.84 m/s at 0.800 s).
+CONTACT_GUARD_S = 0.02
 #: Every impact speed not measured says so by starting with this word.
 ESTIMATED = "estimated:"
 
@@ -207,16 +210,16 @@ def _estimator_speed(log: FlightLog, t_imp: float) -> tuple[float, str] | None:
     vx, vy = Sig.VELOCITY
     if log.has(vx):
         t, v = log.signal(vx)
-        k = int(np.searchsorted(t, t_imp, side="left")) - 1  # the last sample before the spike
+        k = int(np.searchsorted(t, t_imp - CONTACT_GUARD_S + 1e-9, side="right")) - 1
         if k >= 0:
             w = float(np.interp(t[k], *log.signal(vy))) if log.has(vy) else 0.0
             used = f"{vx}, {vy}" if log.has(vy) else vx
-            return float(np.hypot(v[k], w)), f"{used} at t = {t[k]:.3f} s, just before the impact"
+            return float(np.hypot(v[k], w)), f"{used} at t = {t[k]:.3f} s, {t_imp - t[k]:.3f} s before the impact"
     px, py = Sig.POSITION
     if log.has(px):
         t, x = log.signal(px)
-        k = int(np.searchsorted(t, t_imp, side="left")) - 1
-        k0 = int(np.searchsorted(t, t_imp - POSITION_SPAN_S, side="left"))
+        k = int(np.searchsorted(t, t_imp - CONTACT_GUARD_S + 1e-9, side="right")) - 1
+        k0 = int(np.searchsorted(t, t_imp - CONTACT_GUARD_S - POSITION_SPAN_S, side="left"))
         if k >= 0 and k0 < k and t[k] > t[k0]:
             dy = 0.0
             if log.has(py):

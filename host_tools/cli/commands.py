@@ -28,6 +28,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("log", "host_tools.cli.log", "inspect or convert a flight log (info, convert)"),
     ("analyze", "host_tools.cli.analyze", "segment phases and compute per-trial metrics"),
     ("replay", "host_tools.cli.replay", "run a flight log's IMU through the core: detections and margin"),
+    ("compare", "host_tools.cli.compare", "score a flight against the model: its conditions rerun, or a simulated trial"),
     ("plot", "host_tools.cli.plot", "plot flights (and a simulated trial) to PNG/SVG"),
     ("animate", "host_tools.cli.animate", "animate a recording or flight log (GIF/MP4), or draw its poses"),
     ("fly", "host_tools.cli.fly", "run a perching trial over the radio and record it"),

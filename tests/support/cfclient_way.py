@@ -30,17 +30,22 @@ def _held(log: FlightLog, name: str, t_s: np.ndarray) -> np.ndarray:
     return x[i]
 
 
-def write_cfclient_session(log: FlightLog, folder: Path, period_ms: int = 10) -> tuple[Path, Path]:
-    """(imu file, state file) written into `folder`/<session>/; times on cfclient's ms clock."""
+def write_cfclient_session(log: FlightLog, folder: Path, period_ms: int = 10, position: bool = False) -> tuple[Path, ...]:
+    """(imu file, state file[, position file]) written into `folder`/<session>/; times on cfclient's ms
+    clock. position: a third block with stateEstimate.x, the simulated CoM's distance along the wall's
+    normal (what a positioning deck's estimate would log, here without its noise)."""
     session = folder / SESSION
     session.mkdir(parents=True, exist_ok=True)
     t0, t1 = log.time_span_s()
     out = []
-    for block, names, offset_ms in (("imu", IMU_BLOCK, 0), ("state", STATE_BLOCK, STATE_OFFSET_MS)):
+    blocks = [("imu", IMU_BLOCK, 0), ("state", STATE_BLOCK, STATE_OFFSET_MS)]
+    if position:
+        blocks.append(("pos", ("stateEstimate.x",), 2 * STATE_OFFSET_MS))
+    for block, names, offset_ms in blocks:
         ticks_ms = np.arange(int(t0 * 1000) + offset_ms, int(t1 * 1000), period_ms)
         t_s = ticks_ms / 1000.0
-        cols = [_held(log, n, t_s) for n in names]
+        cols = [_held(log, "sim.x" if n == "stateEstimate.x" else n, t_s) for n in names]
         path = session / f"{block}-{SESSION}.csv"
         path.write_text(block_csv_text(names, t_s + POWER_ON_MS / 1000.0, cols))
         out.append(path)
-    return out[0], out[1]
+    return tuple(out)

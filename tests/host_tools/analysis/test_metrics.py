@@ -148,7 +148,7 @@ def test_that_the_impact_speed_comes_from_the_logged_estimator_velocity_when_the
     v = np.where(t < 0.85, 1.2, 0.0)
     m = trial_metrics(_with_block(base, {"t_s": t, "stateEstimate.vx": v, "stateEstimate.vy": 0.5 + 0 * t}))
     assert m.impact_speed_mps == pytest.approx(1.3)  # hypot(1.2, 0.5)
-    assert m.impact_speed_method.startswith("stateEstimate.vx, stateEstimate.vy at t = 0.84")
+    assert m.impact_speed_method.startswith("stateEstimate.vx, stateEstimate.vy at t = 0.830 s, 0.020 s before")
 
 
 def test_that_the_impact_speed_comes_from_the_logged_position_without_a_velocity():

@@ -1,0 +1,148 @@
+"""A flight against a simulated trial, aligned at their impacts: phase timing, pitch and theta RMS,
+peak pitch rates and outcomes; and the conditions at a flight's impact that a simulation reruns.
+
+Both logs take the same path (segment -> metrics): the flight's phases come from its own signals,
+the simulation's from its logged phase. Times are from each log's own impact, so the clocks (power-on
+for a flight, the start command for a simulation) never need to agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from host_tools.analysis.metrics import CONTACT_GUARD_S, ESTIMATED, pitch_deg, trial_metrics
+from host_tools.analysis.segment import FLAP, FLIP, Segmentation, Sig, segment
+from host_tools.errors import UsageError
+from host_tools.logs.flightlog import FlightLog
+
+#: The maneuver's phases compared, each from its log's impact [s].
+TIMED_PHASES = (FLIP, FLAP)
+#: Pitch and rates are compared over this long after the impact [s]: the flip and the flap's start
+#: (the model's take 0.15-0.4 s, the paper's Fig. 9 about 0.3 s), not the minutes a flight runs on.
+WINDOW_S = 1.0
+#: Samples of the common time base per second (the 100 Hz of a cfclient block).
+GRID_HZ = 100.0
+#: Where the paper's angle is logged: the simulation's truth, else the app's tracked theta.
+THETA_SOURCES = ("sim.theta", Sig.THETA)
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """What a flight shows at its impact, for a simulation to rerun."""
+
+    v0_mps: float | None
+    v0_method: str
+    v0_estimated: bool
+    pitch_at_impact_deg: float | None  # nose up positive (the estimator's convention)
+    pitch_source: str
+    strategy: str | None  # flip-and-flap when the rear pair ramped after the impact, None: not logged
+    strategy_source: str
+
+
+@dataclass(frozen=True)
+class Comparison:
+    flight_outcome: str
+    sim_outcome: str
+    phase_from_impact_s: dict[str, dict[str, float | None]]  # phase -> {"flight", "sim", "error"}
+    pitch_rms_deg: float | None
+    theta_rms_deg: float | None
+    theta_note: str
+    peak_pitch_rate_dps: dict[str, float | None]  # "flight", "sim": largest |gyro.y| in the window
+    window_s: float
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def same_outcome(self) -> bool:
+        return self.flight_outcome == self.sim_outcome
+
+    def to_json(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["same_outcome"] = self.same_outcome
+        out["notes"] = list(self.notes)
+        return out
+
+
+def conditions(log: FlightLog, seg: Segmentation | None = None) -> Conditions:
+    seg = seg or segment(log)
+    if not seg.is_trial or seg.impact_t_s is None:
+        raise UsageError(f"log ({log.source}) holds no trial to rerun: {seg.note}")
+    m = trial_metrics(log, seg)
+    t_imp = seg.impact_t_s
+    got = pitch_deg(log, t_imp)
+    # Read before the contact, as the speed is: the first tick of the spike is already turning.
+    t_pre = t_imp - CONTACT_GUARD_S
+    if log.has(Sig.PITCH):  # before the impact the estimator's pitch holds (the impact disturbs it after)
+        pitch, psrc = float(np.interp(t_pre, *log.signal(Sig.PITCH))), f"{Sig.PITCH} {CONTACT_GUARD_S:g} s before the impact"
+    elif got is not None:
+        pitch, psrc = float(np.interp(t_pre, got[0], got[1])), got[2]
+    else:
+        pitch, psrc = None, "no pitch logged"
+    strategy, ssrc = None, f"needs {' and '.join(Sig.REAR_MOTORS)}"
+    if all(log.has(m_) for m_ in Sig.REAR_MOTORS):
+        strategy = "flip-and-flap" if seg.first(FLAP) is not None else "flip"
+        ssrc = "the rear pair " + ("ramped up after the impact" if strategy == "flip-and-flap" else "stayed off")
+    est = m.impact_speed_mps is None or m.impact_speed_method.startswith(ESTIMATED)
+    return Conditions(m.impact_speed_mps, m.impact_speed_method, est, pitch, psrc, strategy, ssrc)
+
+
+def _theta(log: FlightLog) -> tuple[np.ndarray, np.ndarray, str] | None:
+    for name in THETA_SOURCES:
+        if log.has(name):
+            t, v = log.signal(name)
+            return t, v, name
+    return None
+
+
+def _rms_after(a: tuple[np.ndarray, np.ndarray], ta: float, b: tuple[np.ndarray, np.ndarray], tb: float,
+               window_s: float) -> float | None:
+    """RMS of a - b on a common grid from each impact over the window both cover."""
+    end = min(window_s, float(a[0][-1]) - ta, float(b[0][-1]) - tb)
+    if end <= 0:
+        return None
+    grid = np.arange(0.0, end, 1.0 / GRID_HZ)
+    d = np.interp(grid + ta, *a) - np.interp(grid + tb, *b)
+    return float(np.sqrt(np.mean(d**2))) if d.size else None
+
+
+def _peak_rate(log: FlightLog, t_imp: float, window_s: float) -> float | None:
+    if not log.has(Sig.GYRO[1]):
+        return None
+    t, g = log.signal(Sig.GYRO[1])
+    w = (t >= t_imp) & (t <= t_imp + window_s)
+    return float(np.max(np.abs(g[w]))) if w.any() else None
+
+
+def compare(flight: FlightLog, sim: FlightLog, window_s: float = WINDOW_S) -> Comparison:
+    fseg, sseg = segment(flight), segment(sim)
+    for what, seg in (("flight", fseg), ("simulation", sseg)):
+        if not seg.is_trial or seg.impact_t_s is None:
+            raise UsageError(f"the {what} holds no trial to compare: {seg.note}")
+    tf, ts = fseg.impact_t_s, sseg.impact_t_s
+    phases: dict[str, dict[str, float | None]] = {}
+    for p in TIMED_PHASES:
+        a, b = fseg.first(p), sseg.first(p)
+        fa = None if a is None else a - tf
+        sb = None if b is None else b - ts
+        phases[p] = {"flight": fa, "sim": sb, "error": None if fa is None or sb is None else fa - sb}
+    end = {"flight": fseg.segments[-1].t_start_s - tf, "sim": sseg.segments[-1].t_start_s - ts}
+    phases[f"end ({fseg.segments[-1].phase} / {sseg.segments[-1].phase})"] = {**end, "error": end["flight"] - end["sim"]}
+    notes = []
+    pf, ps = pitch_deg(flight, tf), pitch_deg(sim, ts)
+    pitch_rms = None
+    if pf is not None and ps is not None:
+        pitch_rms = _rms_after(pf[:2], tf, ps[:2], ts, window_s)
+        notes.append(f"flight pitch: {pf[2]}; sim pitch: {ps[2]}")
+    th_f, th_s = _theta(flight), _theta(sim)
+    theta_rms, theta_note = None, ""
+    if th_f is not None and th_s is not None:
+        theta_rms = _rms_after(th_f[:2], tf, th_s[:2], ts, window_s)
+        theta_note = f"flight {th_f[2]}, sim {th_s[2]}"
+    else:
+        theta_note = f"needs {' or '.join(THETA_SOURCES)} in both logs"
+    rates = {"flight": _peak_rate(flight, tf, window_s), "sim": _peak_rate(sim, ts, window_s)}
+    return Comparison(fseg.outcome, sseg.outcome, phases, pitch_rms, theta_rms, theta_note, rates, window_s,
+                      tuple(notes))
+
