@@ -4,7 +4,9 @@ Each FILE is one trial (a folder of cfclient CSVs counts as one, and so do the C
 one cfclient logging session given as files: see trial_paths); a folder of
 recordings (`flipflap sim -o DIR`) stands for the trials inside it. A log in which
 the IMU shows no maneuver says so and counts as no trial. With more than one
-trial, a last line gives the perch rate with its 95 % Wilson interval.
+trial, the last lines give the perch rate with its 95 % Wilson interval per group
+of strategy, speed and wall (host_tools.analysis.groups): never a flip pooled with a
+flip-and-flap.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.analysis.metrics import trial_metrics
 from host_tools.analysis.segment import segment
+from host_tools.analysis.groups import group_of, perch_rates
 from host_tools.analysis.stats import wilson_interval
 
 
@@ -70,13 +73,17 @@ def run(args: argparse.Namespace) -> int:
     files = trial_paths(args.files)
     logs = load_logs(files, args.ignore_crc, "flipflap analyze")
     results = [analyze(flight_label(p), log) for p, log in zip(files, logs)]
+    groups = perch_rates((group_of(log.meta), r["metrics"]["perched"])
+                         for r, log in zip(results, logs) if r["metrics"]["trial"])
     trials = [r for r in results if r["metrics"]["trial"]]
     k = sum(1 for r in trials if r["metrics"]["perched"])
     n = len(trials)
     lo, hi = wilson_interval(k, n) if n else (0.0, 1.0)
     if args.json:
         print(json.dumps(jsonable({"trials": results, "perched": k, "n": n, "no_trial": len(results) - n,
-                                   "perch_rate_ci95": [lo, hi]}), indent=1))
+                                   "perch_rate_ci95": [lo, hi],
+                                   "groups": [{**g.group.to_json(), "perched": g.perched, "n": g.n,
+                                               "perch_rate_ci95": list(g.ci95)} for g in groups]}), indent=1))
         return 0
     for r in results:
         seg, m = r["segmentation"], r["metrics"]
@@ -103,7 +110,13 @@ def run(args: argparse.Namespace) -> int:
         none = len(results) - n
         tail = f"; {none} of {len(results)} logs hold no trial" if none else ""
         if n:
-            print(f"perched {k}/{n} = {k / n:.0%} (95 % Wilson interval {lo:.0%} .. {hi:.0%}){tail}")
+            for g in groups:
+                glo, ghi = g.ci95
+                lead = f"{g.group.label()}: " if len(groups) > 1 else ""
+                print(f"{lead}perched {g.perched}/{g.n} = {g.perched / g.n:.0%} "
+                      f"(95 % Wilson interval {glo:.0%} .. {ghi:.0%})" + ("" if len(groups) > 1 else tail))
+            if len(groups) > 1 and tail:
+                print(tail[2:])
         else:
             print(f"no trial in any of the {len(results)} logs")
     return 0

@@ -2,8 +2,10 @@
 
 --kind trial (default): Fig. 9-style pitch of each flight aligned at impact
 (the simulated trial over the first one with --sim), IMU and motor panels.
---kind success: success rate against impact speed over all FILEs (one trial
-each; a log that holds no trial is left out, saying so), with 95 % Wilson intervals.
+--kind success: success rate against impact speed, with 95 % Wilson intervals, one curve per
+strategy and wall (never a flip pooled with a flip-and-flap). A FILE is a log (one trial; one that
+holds no trial is left out, saying so) or a sweep's trials.csv (or its --out folder): each of its rows
+a trial; two sweeps (default and tuned gains, say) are two sets of curves named by their folders.
 A folder of recordings (`flipflap sim -o DIR`) stands for the trials inside it.
 OUT's folder is created when missing.
 """
@@ -16,11 +18,13 @@ import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 
 from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.cli.log import flight_label, load_logs, trial_paths
+from host_tools.analysis.groups import Group, group_of
 from host_tools.errors import UsageError
-from host_tools.analysis.metrics import trial_metrics
+from host_tools.analysis.metrics import find_meta, trial_metrics
 from host_tools.plots.flight import FORMATS, plot_success_vs_speed, save_figure, trial_figure
 
 
@@ -42,32 +46,85 @@ def run(args: argparse.Namespace) -> int:
     if args.bins < 1:
         raise UsageError(f"--bins must be >= 1, got {args.bins}")
     new_file(args.out, "-o", args.force)
-    files = trial_paths(args.files)
-    logs = load_logs(files, args.ignore_crc, "flipflap plot")
     if args.kind == "success":
         if args.sim:
             raise UsageError("--sim goes with --kind trial")
-        speeds, ok = [], []
-        for flight, log in zip(files, logs):
-            path = flight_label(flight)
-            m = trial_metrics(log)
-            if not m.trial:
-                print(f"flipflap plot: {path}: left out, no trial ({m.note})", file=sys.stderr)
-                continue
-            if m.impact_speed_mps is None or not math.isfinite(m.impact_speed_mps):
-                got = "no" if m.impact_speed_mps is None else f"a non-finite ({m.impact_speed_mps})"
-                raise UsageError(f"{path}: {got} impact speed ({m.impact_speed_method})")
-            speeds.append(m.impact_speed_mps)
-            ok.append(m.perched)
-        if not speeds:
-            raise UsageError(f"none of the {len(files)} logs holds a trial: nothing to plot")
-        fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
-        plot_success_vs_speed(ax, speeds, ok, label=f"{len(speeds)} trials", bins=args.bins)
+        fig = _success_figure(args)
     else:
+        files = trial_paths(args.files)
+        logs = load_logs(files, args.ignore_crc, "flipflap plot")
         sim_files = trial_paths([args.sim]) if args.sim else []
         sims = load_logs(sim_files, args.ignore_crc, "flipflap plot")
-        labels = [Path(flight_label(f)).name or flight_label(f) for f in files]
-        fig = trial_figure(logs, sims, full=args.full, labels=labels, sim_label=[Path(flight_label(f)).name for f in sim_files])
+        fig = trial_figure(logs, sims, full=args.full, labels=trace_names(files, logs),
+                           sim_label=trace_names(sim_files, sims))
     out = save_figure(fig, args.out)
     print(f"wrote {out}")
     return 0
+
+
+def trace_names(flights: list, logs: list) -> list[str]:
+    """Each trace's name: its file's, with its folder when two share a name (sim -o DIR/<strategy>),
+    and its v0 when the log's metadata has one."""
+    paths = [Path(flight_label(f)) for f in flights]
+    names = [p.name or str(p) for p in paths]
+    names = [f"{p.parent.name}/{n}" if names.count(n) > 1 and p.parent.name else n for p, n in zip(paths, names)]
+    out = []
+    for n, log in zip(names, logs):
+        v0 = find_meta(log.meta, "v0_mps")
+        out.append(f"{n} (v0 {float(v0):g} m/s)" if isinstance(v0, (int, float)) else n)
+    return out
+
+
+#: The sweep's table (sim_harness.studies.sweep.TRIALS_CSV, named here: importing the sweep loads the
+#: simulation, and `plot` of flight logs needs no compiler).
+TRIALS_CSV = "trials.csv"
+
+
+def _sweep_table(path: str) -> Path | None:
+    p = Path(path)
+    table = p / TRIALS_CSV if p.is_dir() else p
+    return table if table.name == TRIALS_CSV and table.is_file() else None
+
+
+def _success_figure(args: argparse.Namespace):
+    """One curve per (source, strategy, wall): a sweep's rows or the logs' trials."""
+    curves: dict[tuple[str, Group], tuple[list[float], list[bool]]] = {}
+    logs_given = []
+    for path in args.files:
+        table = _sweep_table(path)
+        if table is None:
+            logs_given.append(path)
+            continue
+        from sim_harness.studies.table import read_trials  # deferred: loads the simulation (compiles the core)
+
+        for row in read_trials(table):
+            g = Group(str(row["strategy"]), math.nan, float(row["wall_alpha_deg"]))
+            v, ok = curves.setdefault((table.parent.name or str(table.parent), g), ([], []))
+            v.append(float(row["v0_mps"]))
+            ok.append(row["outcome"] == "perched")
+    files = trial_paths(logs_given)
+    for flight, log in zip(files, load_logs(files, args.ignore_crc, "flipflap plot")):
+        path = flight_label(flight)
+        m = trial_metrics(log)
+        if not m.trial:
+            print(f"flipflap plot: {path}: left out, no trial ({m.note})", file=sys.stderr)
+            continue
+        if m.impact_speed_mps is None or not math.isfinite(m.impact_speed_mps):
+            got = "no" if m.impact_speed_mps is None else f"a non-finite ({m.impact_speed_mps})"
+            raise UsageError(f"{path}: {got} impact speed ({m.impact_speed_method})")
+        v, ok = curves.setdefault(("logs", group_of(log.meta, with_speed=False)), ([], []))
+        v.append(m.impact_speed_mps)
+        ok.append(m.perched)
+    if not curves:
+        raise UsageError(f"none of the {len(args.files)} logs holds a trial: nothing to plot")
+    every = [x for v, _ in curves.values() for x in v]
+    lo, hi = min(every), max(every)
+    # One set of bins for every curve, so their points line up speed for speed.
+    edges = np.linspace(lo, hi, args.bins + 1) if hi > lo else np.array([lo - 0.05, hi + 0.05])
+    fig, ax = plt.subplots(figsize=(8, 5.5), constrained_layout=True)
+    sources = {src for src, _ in curves}
+    for (src, g), (v, ok) in sorted(curves.items(), key=lambda kv: (kv[0][0], kv[0][1].strategy, kv[0][1].wall_deg)):
+        name = g.label(with_speed=False)
+        label = f"{src}: {name}" if len(sources) > 1 else name
+        plot_success_vs_speed(ax, v, ok, label=f"{label}, {len(v)} trials", bins=edges)
+    return fig

@@ -13,6 +13,7 @@ One time base everywhere: the log's own clock (TIME_LABEL), the times analyze an
 from __future__ import annotations
 
 import textwrap
+import textwrap
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -204,9 +205,16 @@ def _mark(ax: Axes, seg: Segmentation, t: np.ndarray, y: np.ndarray, shift_s: fl
     return out
 
 
+#: A simulated trial's index in a figure starts here: every simulation is dashed, never a flight.
+SIM_K = 100
+
+
 def _styles(k: int) -> dict[str, Any]:
-    """The first log solid, each other dashed or dotted: the same signal keeps its colour."""
-    return {} if k == 0 else {"ls": ("--", ":", "-.")[(k - 1) % 3], "alpha": 0.9}
+    """The first log solid, each other flight dotted or dash-dotted, every simulation dashed: the
+    same signal keeps its colour, and a flight never looks like a simulation."""
+    if k >= SIM_K:
+        return {"ls": "--", "alpha": 0.9}
+    return {} if k == 0 else {"ls": (":", "-.")[(k - 1) % 2], "alpha": 0.9}
 
 
 def plot_angles(log: FlightLog, ax: Axes, seg: Segmentation, label: str, shift_s: float = 0.0, k: int = 0,
@@ -403,8 +411,10 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
             raise UsageError(f"cannot align at impact: no impact found in the {which} log")
     shifts = [0.0 if t_ref is None or sg.impact_t_s is None else t_ref - sg.impact_t_s for sg in segs]
     fig, axes = plt.subplots(4, 1, figsize=(10, 12.5), sharex=True, layout="constrained")
-    for k, ((log, name), sg, sh) in enumerate(zip(entries, segs, shifts)):
-        shown = name if sh == 0.0 else f"{name}, {sh:+.3f} s"
+    for i, ((log, name), sg, sh) in enumerate(zip(entries, segs, shifts)):
+        k = i if i < len(logs) else SIM_K + i - len(logs)
+        # A shift that prints as 0.000 s is none: "-0.000 s" on every trace said nothing.
+        shown = name if abs(sh) < 5e-4 else f"{name}, {sh:+.3f} s"
         plot_angles(log, axes[0], sg, shown, sh, k, mark=k == 0)
         plot_imu(log, axes[1], axes[2], sg, sh, k, label=shown, shade=k == 0)
         plot_motors(log, axes[3], sg, sh, k, label=shown, shade=k == 0)
@@ -435,7 +445,9 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
         axes[-1].set_xlim(lo, hi)
         _autoscale_y(axes)
     clip_angle_axis(axes[0])
-    fig.suptitle("; ".join(f"{name}: {outcome_text(sg)}" for (_, name), sg in zip(entries, segs)), fontsize=10)
+    # Wrapped inside the figure's width: one line per about 110 characters, never clipped.
+    title = "; ".join(f"{name}: {outcome_text(sg)}" for (_, name), sg in zip(entries, segs))
+    fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)
     return fig
 
 

@@ -281,3 +281,69 @@ def test_that_plot_under_a_file_names_the_file_as_not_a_folder(tmp_path, capsys)
     assert main(["plot", _recording(tmp_path), "-o", str(blocker / "x.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "is not a folder" in err[0] and "File exists" not in err[0], err
+
+
+def test_that_the_plots_table_name_is_the_sweeps():
+    from host_tools.cli import plot
+    from sim_harness.studies import sweep
+
+    assert plot.TRIALS_CSV == sweep.TRIALS_CSV
+
+
+def _legend_texts(fig):
+    return [t.get_text() for ax in fig.axes for leg in [ax.get_legend()] if leg for t in leg.get_texts()]
+
+
+def test_that_success_plots_draw_one_curve_per_strategy_and_overlay_two_sweeps(tmp_path, capsys, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from host_tools.cli import plot
+
+    for name, extra in (("default", []), ("tuned", ["--kd", "0.5"])):
+        assert main(["sweep", "--speeds", "1,2", "--walls", "0", "--trials", "2", "--jobs", "1", "--plots", "none",
+                     "--no-progress", "--out", str(tmp_path / name), *extra]) == 0
+    figs = []
+    monkeypatch.setattr(plot, "save_figure", lambda fig, out: figs.append(fig) or out)
+    assert main(["plot", "--kind", "success", str(tmp_path / "default"), str(tmp_path / "tuned" / "trials.csv"),
+                 "-o", str(tmp_path / "s.png")]) == 0
+    assert _legend_texts(figs[0]) == [
+        "default: flip, wall 0 deg, 4 trials (95 % Wilson)", "default: flip-and-flap, wall 0 deg, 4 trials (95 % Wilson)",
+        "tuned: flip, wall 0 deg, 4 trials (95 % Wilson)", "tuned: flip-and-flap, wall 0 deg, 4 trials (95 % Wilson)"]
+    plt.close("all")
+
+
+def test_that_analyze_groups_a_folder_of_both_strategies_instead_of_pooling_them(tmp_path, capsys):
+    out = tmp_path / "sim"
+    assert main(["sim", "--strategy", "both", "--v0", "2", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(out)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-2].startswith("flip, 2 m/s, wall 0 deg: perched 0/1")
+    assert lines[-1].startswith("flip-and-flap, 2 m/s, wall 0 deg: perched 1/1")
+    assert main(["analyze", str(out), "--json"]) == 0
+    groups = json.loads(capsys.readouterr().out)["groups"]
+    assert [(g["strategy"], g["v0_mps"], g["wall_deg"], g["perched"], g["n"]) for g in groups] == [
+        ("flip", 2.0, 0.0, 0, 1), ("flip-and-flap", 2.0, 0.0, 1, 1)]
+
+
+def test_that_multi_log_plots_name_each_trace_by_folder_and_v0_and_draw_sims_dashed(tmp_path, capsys, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from host_tools.cli import plot
+
+    for v0 in ("1", "2"):
+        assert main(["sim", "--strategy", "flip-and-flap", "--v0", v0, "-o", str(tmp_path / f"v{v0}")]) == 0
+    figs = []
+    monkeypatch.setattr(plot, "save_figure", lambda fig, out: figs.append(fig) or out)
+    assert main(["plot", str(tmp_path / "v1" / "flip-and-flap"), str(tmp_path / "v2" / "flip-and-flap"),
+                 "--sim", str(tmp_path / "v2" / "flip-and-flap"), "-o", str(tmp_path / "p.png")]) == 0
+    fig = figs[0]
+    labels = [line.get_label() for line in fig.axes[0].get_lines() if not line.get_label().startswith("_")]
+    assert any(lab.startswith("v1/flip-and-flap (v0 1 m/s): ") for lab in labels)
+    assert any(lab.startswith("v2/flip-and-flap (v0 2 m/s)") for lab in labels)
+    assert not any("-0.000 s" in lab for lab in labels)
+    sims = [line for line in fig.axes[0].get_lines() if line.get_label().startswith("simulation ")]
+    flights = [line for line in fig.axes[0].get_lines() if line.get_label().startswith("v")]
+    assert sims and all(line.get_linestyle() == "--" for line in sims)
+    assert all(line.get_linestyle() != "--" for line in flights)
+    plt.close("all")
