@@ -1,5 +1,5 @@
 """The study's four limits by bisection, and how each moves when an uncertain constant is halved
-and doubled (the README's sensitivity table).
+and doubled (the sensitivity table in docs/envelope.md).
 
 Without scatter a trial at a given speed is deterministic (its IMU noise is seeded), so a limit is
 found by bisection, not by sweeping many trials: scan the speeds on a coarse ladder, take the
