@@ -205,6 +205,18 @@ def _mark(ax: Axes, seg: Segmentation, t: np.ndarray, y: np.ndarray, shift_s: fl
     return out
 
 
+#: A panel's legend across its top, in headroom kept clear of the traces (LEGEND_HEADROOM): beside
+#: the panels it would take their width, over the data it would hide it.
+PANEL_LEGEND: dict[str, Any] = {"loc": "upper center", "ncol": 4, "fontsize": 7}
+#: The headroom above the data, as a fraction of the data's span, that the panel legend sits in.
+LEGEND_HEADROOM = 0.45
+
+
+def legend_headroom(ax: Axes) -> None:
+    """Raise the top of the y axis so the legend across the top lies above every trace."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + LEGEND_HEADROOM * (hi - lo))
+
 #: A simulated trial's index in a figure starts here: every simulation is dashed, never a flight.
 SIM_K = 100
 
@@ -272,7 +284,7 @@ def plot_imu(log: FlightLog, ax_acc: Axes | None = None, ax_gyro: Axes | None = 
         a.set_title(title)
         a.grid(True, alpha=0.3)
         if a.lines:
-            a.legend(loc="best", fontsize=7, ncol=4)
+            a.legend(**PANEL_LEGEND)
     return h
 
 
@@ -297,8 +309,9 @@ def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None
             h["lines"].append(ax.plot(t + shift_s, v / MOTOR_FULL, lw=0.9, color=c, label=name, **style)[0])
     if log.has(Sig.FLAP_THRUST):
         t, v = log.signal(Sig.FLAP_THRUST)
-        h["lines"].append(ax.plot(t + shift_s, v, color="k", lw=1.2, label=Sig.FLAP_THRUST,
-                                  **({"ls": "--"} | style))[0])
+        # Thick and solid for the first flight, in the log's own style after it: dashed is a simulation's.
+        h["lines"].append(ax.plot(t + shift_s, v, color="k", lw=2.0 if k == 0 else 1.2, label=Sig.FLAP_THRUST,
+                                  **({"alpha": 0.6} | style))[0])
     if k:
         _one_entry(h["lines"], label, style)
     # Room above full scale for the legend: a saturated flap runs along 1.0.
@@ -309,7 +322,7 @@ def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None
     ax.set_title("Motors")
     ax.grid(True, alpha=0.3)
     if ax.get_lines():
-        ax.legend(loc="upper center", fontsize=7, ncol=5)
+        ax.legend(**PANEL_LEGEND)
     return h
 
 
@@ -445,6 +458,8 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
         axes[-1].set_xlim(lo, hi)
         _autoscale_y(axes)
     clip_angle_axis(axes[0])
+    for a in axes[1:3]:
+        legend_headroom(a)  # the motors' panel keeps its own, above full scale
     # Wrapped inside the figure's width: one line per about 110 characters, never clipped.
     title = "; ".join(f"{name}: {outcome_text(sg)}" for (_, name), sg in zip(entries, segs))
     fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)

@@ -231,3 +231,21 @@ def test_that_an_output_folder_check_leaves_nothing_behind_and_a_plot_folder_is_
     monkeypatch.setattr(tempfile, "mkstemp", lambda **kw: pytest.fail("a plot's folder was probed"))
     make_parent(tmp_path / "sub" / "p.png")
     assert (tmp_path / "sub").is_dir()
+
+
+def test_that_a_simulations_flap_thrust_is_dashed_and_the_flights_is_not():
+    import matplotlib.pyplot as plt
+
+    from host_tools.plots.flight import trial_figure
+
+    fig = trial_figure([synthetic_trial()], synthetic_trial(), labels=["flight"], sim_label="sim")
+    flap = [line for line in fig.axes[3].get_lines() if line.get_color() == "k"]  # the flap command's colour
+    assert [line.get_linestyle() for line in flap] == ["-", "--"]
+    fig.canvas.draw()
+    for ax in fig.axes[1:]:
+        leg = ax.get_legend().get_window_extent()
+        for line in ax.get_lines():
+            xy = ax.transData.transform(np.column_stack(line.get_data()))
+            inside = (xy[:, 0] > leg.x0) & (xy[:, 0] < leg.x1) & (xy[:, 1] > leg.y0) & (xy[:, 1] < leg.y1)
+            assert not inside.any(), (ax.get_title(), line.get_label())  # no trace under a legend
+    plt.close(fig)
