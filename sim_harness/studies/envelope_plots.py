@@ -8,9 +8,10 @@ from typing import Any, Mapping, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 
 from host_tools.names import OUTCOMES
-from host_tools.plots.flight import plot_success_vs_speed  # its import selects the Agg backend
+from host_tools.plots.flight import censor_handles, plot_success_vs_speed  # its import selects the Agg backend
 from sim_harness.studies.envelope import CASE_FIELDS, CaseEnvelope, case_envelopes, failure_modes
 
 ERROR_OUTCOME = "error"  # sim_harness.studies.specs.ERROR_OUTCOME; importing specs would compile the core
@@ -97,37 +98,57 @@ def plot_success(fig: Any, rows: Sequence[Mapping[str, Any]]) -> None:
     fig.suptitle("Perch success against impact speed")
 
 
+#: Censored results without a speed, and how the plot names them (envelope.SpeedLimit.censored).
+NO_SPEED = {"never": "not reached", "nolimit": "no fall", "nofit": "no fit"}
+
+
 def plot_max_speed(ax: Any, envelopes: Sequence[CaseEnvelope], target: float = 0.9) -> None:
     """The estimated maximum perch speed per case with its bootstrap interval, beside the paper's."""
     cases = [e.case for e in envelopes]
     varying = _varying(cases)
     order = sorted(range(len(envelopes)), key=lambda i: (-cases[i][2], str(cases[i][1]), str(cases[i])))
     x = np.arange(len(order))
-    shown_paper = False
+    levels = ((target, "o", "tab:blue", -0.08), (0.5, "s", "tab:cyan", 0.08))
+    # x in data, y in axes fraction: a result with no speed is marked along the bottom.
+    bottom = ax.get_xaxis_transform()
+    shown_paper, shown_none = False, False
     for xi, i in zip(x, order):
         e = envelopes[i]
-        for t, marker, color, dx in ((target, "o", "tab:blue", -0.08), (0.5, "s", "tab:cyan", 0.08)):
+        for t, marker, color, dx in levels:
             m = e.max_speed.get(t)
-            if m is None or m.censored in ("nofit", "never", "nolimit"):  # no limit: the success plot shows the rates
+            if m is None:
+                continue
+            if m.censored in NO_SPEED:  # no limit to draw: said along the bottom, the success plot has the rates
+                ax.plot([xi + dx], [0.03], "x", color=color, transform=bottom, clip_on=False)
+                ax.text(xi + dx, 0.06, NO_SPEED[m.censored], transform=bottom, rotation=90, fontsize="x-small",
+                        ha="center", va="bottom", color=color)
+                shown_none = True
                 continue
             lo, hi = ((0.0, 0.0) if m.censored else  # a censored bound has no interval
                       (m.estimate_mps - m.ci_lo_mps, m.ci_hi_mps - m.estimate_mps))
             mk = {"above": "^", "below": "v"}.get(m.censored, marker)
             ax.errorbar([xi + dx], [m.estimate_mps], yerr=[[max(lo, 0)], [max(hi, 0)]], fmt=mk, color=color,
-                        capsize=4, label=f"model, P(perch) = {t:.0%}" if xi == x[0] else None)
+                        capsize=4)
         key = (e.case[1], float(e.case[2]))
         if key in PAPER_MAX_SPEED_MPS:
-            ax.plot([xi], [PAPER_MAX_SPEED_MPS[key]], "*", color="tab:red", markersize=12,
-                    label=None if shown_paper else "paper, experiments (Sec. V)")
+            ax.plot([xi], [PAPER_MAX_SPEED_MPS[key]], "*", color="tab:red", markersize=12)
             shown_paper = True
+    # Legend entries drawn as proxies: each shows the marker its points use, whichever case came first.
+    handles = [Line2D([], [], ls="none", marker=mk, color=c, label=f"model, P(perch) = {t:.0%}")
+               for t, mk, c, _ in levels]
+    handles += censor_handles()
+    if shown_none:
+        handles.append(Line2D([], [], ls="none", marker="x", color="0.3",
+                              label="x no speed: not reached, no fall or no fit (see the success plot)"))
+    if shown_paper:
+        handles.append(Line2D([], [], ls="none", marker="*", color="tab:red", markersize=12,
+                              label="paper, experiments (Sec. V)"))
     ax.set_xticks(x)
     ax.set_xticklabels([case_label(cases[i], varying) for i in order], rotation=20, ha="right", fontsize="small")
     ax.set_ylabel("maximum perch speed [m/s]")
     ax.set_title("Maximum perch speed (logistic fit, 95 % bootstrap interval)")
-    ax.text(0.01, 0.01, "^ at least (all tested speeds perched), v below the slowest tested",
-            transform=ax.transAxes, fontsize="x-small", color="0.4")
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize="small")
+    ax.legend(handles=handles, fontsize="small")
 
 
 def plot_failure_modes(fig: Any, envelopes: Sequence[CaseEnvelope]) -> None:

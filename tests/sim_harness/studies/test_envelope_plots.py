@@ -77,3 +77,20 @@ def test_that_failure_modes_draw_every_outcome_even_one_without_a_listed_colour(
     assert outcome in [b.get_label() for b in ax.containers]
     _assert_each_speed_stacks_to_one(ax)
     plt.close(fig)
+
+
+def test_that_the_max_speed_legend_uses_the_markers_of_its_points_and_draws_not_reached(rows: list[dict]) -> None:
+    from dataclasses import replace
+
+    envs = case_envelopes(rows, n_boot=50)
+    first = envs[0]
+    never = replace(first.max_speed[0.9], censored="never")
+    envs = [replace(first, max_speed={**first.max_speed, 0.9: never}), *envs[1:]]
+    fig, ax = plt.subplots()
+    plot_max_speed(ax, envs)
+    entries = {t.get_text(): h.get_marker() for t, h in zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles)}
+    assert entries["model, P(perch) = 90%"] == "o" and entries["model, P(perch) = 50%"] == "s"
+    assert entries["paper, experiments (Sec. V)"] == "*"
+    assert any(k.startswith("x no speed: not reached") for k in entries)
+    assert "not reached" in [t.get_text() for t in ax.texts]
+    plt.close(fig)
