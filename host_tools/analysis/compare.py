@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from host_tools.analysis.metrics import CONTACT_GUARD_S, ESTIMATED, pitch_deg, trial_metrics
+from host_tools.analysis.metrics import CONTACT_GUARD_S, ESTIMATED, THETA_SIGNALS, pitch_deg, theta_deg, trial_metrics
 from host_tools.analysis.segment import FLAP, FLIP, Segmentation, Sig, segment
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog
@@ -25,8 +25,6 @@ TIMED_PHASES = (FLIP, FLAP)
 WINDOW_S = 1.0
 #: Samples of the common time base per second (the 100 Hz of a cfclient block).
 GRID_HZ = 100.0
-#: Where the paper's angle is logged: the simulation's truth, else the app's tracked theta.
-THETA_SOURCES = ("sim.theta", Sig.THETA)
 
 
 @dataclass(frozen=True)
@@ -88,14 +86,6 @@ def conditions(log: FlightLog, seg: Segmentation | None = None) -> Conditions:
     return Conditions(m.impact_speed_mps, m.impact_speed_method, est, pitch, psrc, strategy, ssrc)
 
 
-def _theta(log: FlightLog) -> tuple[np.ndarray, np.ndarray, str] | None:
-    for name in THETA_SOURCES:
-        if log.has(name):
-            t, v = log.signal(name)
-            return t, v, name
-    return None
-
-
 def _rms_after(a: tuple[np.ndarray, np.ndarray], ta: float, b: tuple[np.ndarray, np.ndarray], tb: float,
                window_s: float) -> float | None:
     """RMS of a - b on a common grid from each impact over the window both cover."""
@@ -135,13 +125,13 @@ def compare(flight: FlightLog, sim: FlightLog, window_s: float = WINDOW_S) -> Co
     if pf is not None and ps is not None:
         pitch_rms = _rms_after(pf[:2], tf, ps[:2], ts, window_s)
         notes.append(f"flight pitch: {pf[2]}; sim pitch: {ps[2]}")
-    th_f, th_s = _theta(flight), _theta(sim)
+    th_f, th_s = theta_deg(flight), theta_deg(sim)
     theta_rms, theta_note = None, ""
     if th_f is not None and th_s is not None:
         theta_rms = _rms_after(th_f[:2], tf, th_s[:2], ts, window_s)
         theta_note = f"flight {th_f[2]}, sim {th_s[2]}"
     else:
-        theta_note = f"needs {' or '.join(THETA_SOURCES)} in both logs"
+        theta_note = f"needs {' or '.join(THETA_SIGNALS)} in both logs"
     rates = {"flight": _peak_rate(flight, tf, window_s), "sim": _peak_rate(sim, ts, window_s)}
     return Comparison(fseg.outcome, sseg.outcome, phases, pitch_rms, theta_rms, theta_note, rates, window_s,
                       tuple(notes))

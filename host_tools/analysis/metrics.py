@@ -87,6 +87,19 @@ def _window(t: np.ndarray, t0: float, t1: float) -> slice:
 GYRO_WINDOW_S = (2.0, 3.0)
 
 
+#: Where the paper's angle is logged, best first: the simulation's truth, else the app's tracked theta.
+THETA_SIGNALS = ("sim.theta", Sig.THETA)
+
+
+def theta_deg(log: FlightLog) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """(t_s, theta [deg], its signal) or None when the log has no paper angle."""
+    for n in THETA_SIGNALS:
+        if log.has(n):
+            t, y = log.signal(n)
+            return t, y, n
+    return None
+
+
 def pitch_deg(log: FlightLog, t_imp: float | None) -> tuple[np.ndarray, np.ndarray, str] | None:
     """(t_s, pitch [deg], where it came from, said in words).
 

@@ -32,7 +32,8 @@ from host_tools import names  # noqa: E402
 from host_tools.errors import UsageError  # noqa: E402
 from host_tools.logs.flightlog import FlightLog  # noqa: E402
 from host_tools.plots.output import make_parent, writing  # noqa: E402
-from host_tools.analysis.metrics import MOTOR_FULL, flip_extreme, flip_window_end, pitch_deg  # noqa: E402
+from host_tools.analysis.metrics import (  # noqa: E402  (THETA_SIGNALS, theta_deg: used here and by callers)
+    MOTOR_FULL, THETA_SIGNALS, flip_extreme, flip_window_end, pitch_deg, theta_deg)
 from host_tools.analysis.segment import (  # noqa: E402
     ABORT, APPROACH, DETACHED, FLAP, FLIP, IDLE, IMPACT, PERCHED, Segmentation, Sig, segment,
 )
@@ -46,7 +47,6 @@ TIME_LABEL = "time [s] (the log's clock)"
 THETA_LABEL = "theta, the paper's angle"
 PITCH_LABEL = "pitch, nose up"
 #: The paper angle the plots draw, best first: the simulation's truth, else the app's tracked theta.
-THETA_SIGNALS = ("sim.theta", Sig.THETA)
 #: Instants marked on the angle plot, numbered in the order they happen.
 KEY_INSTANTS = (
     (f"{APPROACH}_start", "approach"),
@@ -124,15 +124,6 @@ def shade_phases(ax: Axes, seg: Segmentation, shift_s: float = 0.0, labels: bool
                        alpha=0.7, lw=0, label=lab, zorder=0)
         )
     return out
-
-
-def theta_deg(log: FlightLog) -> tuple[np.ndarray, np.ndarray, str] | None:
-    """(t_s, theta [deg], its signal) or None when the log has no paper angle."""
-    for n in THETA_SIGNALS:
-        if log.has(n):
-            t, y = log.signal(n)
-            return t, y, n
-    return None
 
 
 def _angle(log: FlightLog, seg: Segmentation, angle: str) -> tuple[np.ndarray, np.ndarray, str, str]:
