@@ -32,7 +32,7 @@ from host_tools import names  # noqa: E402
 from host_tools.errors import UsageError  # noqa: E402
 from host_tools.logs.flightlog import FlightLog  # noqa: E402
 from host_tools.plots.output import make_parent, writing  # noqa: E402
-from host_tools.analysis.metrics import (  # noqa: E402  (THETA_SIGNALS, theta_deg: used here and by callers)
+from host_tools.analysis.metrics import (  # noqa: E402
     MOTOR_FULL, THETA_SIGNALS, flip_extreme, flip_window_end, pitch_deg, theta_deg)
 from host_tools.analysis.segment import (  # noqa: E402
     ABORT, APPROACH, DETACHED, FLAP, FLIP, IDLE, IMPACT, PERCHED, Segmentation, Sig, segment,
