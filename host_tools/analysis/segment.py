@@ -112,9 +112,10 @@ class ImuSegmentationThresholds:
     quiet_hold_s: float = 0.3  # ... for this long
     freefall_g: float = 0.25  # detached: acc norm below this
     freefall_hold_s: float = 0.1  # ... for this long (a swing can dip below briefly)
-    # The impact cuts the motors to 0; the flap's ramp starts where the rear pair's command leaves
-    # 0. 1 % of the 16-bit command range (655 of 65535) is above the rounding of a logged 0 and
-    # below the ramp's first 10 ms step (the model's: 2273 at 2 m/s).
+    # The impact cuts the motors (to 0, or to the idle of a vehicle that idles them); the flap's ramp
+    # starts where the rear pair's command rises this far above that floor: 1 % of the 16-bit
+    # command range (655 of 65535), above the rounding of a logged 0 and below the ramp's first
+    # 10 ms step (the model's: 2273 at 2 m/s).
     motor_on_cmd: float = 655.0
 
 
@@ -415,8 +416,13 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
     fast = np.flatnonzero(np.abs(pitch_rate[i_flip:]) > p.flip_rate_dps)
     if all(log.has(m) for m in Sig.REAR_MOTORS):
         rear = np.minimum(*(_on(t, *log.signal(m)) for m in Sig.REAR_MOTORS))
-        off = np.flatnonzero(rear[i_imp:] < p.motor_on_cmd)
-        on_again = np.flatnonzero(rear[i_imp + int(off[0]):] >= p.motor_on_cmd) if off.size else np.zeros(0, int)
+        # "Off" is the least command after the impact, not 0: a Crazyflie 2.1 Brushless idles its
+        # motors when they are off (src/modules/src/power_distribution_quadrotor.c:186 at the pinned
+        # firmware: every command is capped below at the idle thrust).
+        after = rear[i_imp:]
+        floor = float(np.min(after[(t[i_imp:] - t[i_imp]) <= p.flip_window_s]))
+        off = np.flatnonzero(after < floor + p.motor_on_cmd)
+        on_again = np.flatnonzero(after[int(off[0]):] >= floor + p.motor_on_cmd) if off.size else np.zeros(0, int)
         i_flap = i_imp + int(off[0]) + int(on_again[0]) if on_again.size else t.size - 1
         i_flap = max(i_flap, i_flip)
     elif fast.size:

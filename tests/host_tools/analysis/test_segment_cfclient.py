@@ -64,3 +64,17 @@ def test_that_the_models_2_mps_flip_and_flap_is_a_trial_from_imu_alone(tmp_path)
 def test_that_no_real_log_holds_a_false_trial(name):
     seg = segment_imu(read_log(fixture(name)))
     assert seg.outcome == names.NO_TRIAL, seg.segments
+
+
+def test_that_the_flap_is_found_above_an_idle_floor_of_motors_that_never_stop(tmp_path):
+    # A Crazyflie 2.1 Brushless idles its motors "off" (capMinThrust): every command sits above 0.
+    from host_tools.logs.flightlog import FlightLog
+
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=1.0), record=True)
+    imu, state = write_cfclient_session(res.log, tmp_path)
+    log = read_log([imu, state])
+    blocks = {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}
+    for m in ("motor.m1", "motor.m2", "motor.m3", "motor.m4"):
+        blocks["state"][m] = blocks["state"][m] + 3000.0
+    idle = segment(FlightLog.from_blocks(blocks, source="cfclient"))
+    assert abs(idle.first("flap") - segment(log).first("flap")) <= 0.010
