@@ -16,14 +16,16 @@ import warnings
 from pathlib import Path
 from typing import Any, Sequence, Tuple, Union
 
+import numpy as np
+
 from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
-from host_tools.logs.flightlog import FlightLog, jsonable
+from host_tools.analysis.segment import PHASE_EVENT_NAMES, Sig
+from host_tools.logs.flightlog import FlightLog, LazyColumns, jsonable
 from host_tools.logs.cfcsv import looks_like_csv, session_of
 from host_tools.logs.logio import detect_format, read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
-from host_tools.analysis.segment import PHASE_EVENT_NAMES
 
 MAX_EVENTS_SHOWN = 20
 
@@ -86,14 +88,37 @@ def trial_paths(paths: Sequence[str]) -> list[Flight]:
     return out
 
 
-def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str) -> list[FlightLog]:
-    """Read each flight, printing its reader's warnings to stderr once."""
+#: The signals the analysis reads: checked for NaN and inf in a uSD log, whose columns are decoded
+#: only when read (a CSV's are checked as it is parsed, every column).
+ANALYSED = (*Sig.ACC, *Sig.GYRO, Sig.PITCH, *Sig.MOTORS, Sig.PHASE, Sig.THETA, Sig.APP_PITCH)
+
+
+def non_finite_warnings(log: FlightLog, where: str) -> list[str]:
+    """One line per analysed signal of a lazily decoded block that holds NaN or inf samples."""
+    out = []
+    for b in log.blocks:
+        if not isinstance(b.values, LazyColumns):
+            continue
+        for name in ANALYSED:
+            if name in b.values:
+                bad = ~np.isfinite(b.values[name])
+                if bad.any():
+                    k = int(np.flatnonzero(bad)[0])
+                    out.append(f"{where}: {name} has {int(bad.sum())} non-finite samples "
+                               f"(first {b.values[name][k]} at t = {b.t_s[k]:.3f} s)")
+    return out
+
+
+def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str, check_finite: bool = True) -> list[FlightLog]:
+    """Read each flight, printing its reader's warnings to stderr once. check_finite: also warn of NaN
+    or inf in the analysed signals of a uSD log (decoding them: `log info` does not)."""
     logs = []
     for p in paths:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             log = read_log(list(p) if isinstance(p, tuple) else p, ignore_crc=ignore_crc)
-        for w in log.warnings:
+        found = log.warnings + (non_finite_warnings(log, flight_label(p)) if check_finite else [])
+        for w in found:
             print(f"{prog}: warning: {w}", file=sys.stderr)
         logs.append(log)
     return logs
@@ -140,7 +165,7 @@ def summary(path: str, log: FlightLog) -> dict[str, Any]:
 
 
 def _info(args: argparse.Namespace) -> int:
-    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log info")
+    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log info", check_finite=False)  # stays lazy
     s = summary(args.file, log)
     if args.json:
         print(json.dumps(jsonable(s), indent=1))
@@ -172,7 +197,7 @@ def _convert(args: argparse.Namespace) -> int:
         raise UsageError(f"-o {out}: an npz log's name must end in .npz (got {out.suffix or 'no extension'!r})")
     if not out.parent.exists():
         raise UsageError(f"{out}: folder {out.parent} does not exist")
-    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log convert")
+    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log convert", check_finite=False)
     if args.to == "npz" and out.is_dir():
         raise UsageError(f"{out} is a folder; npz needs a file name")
     if args.to == "csv" and out.exists() and not out.is_dir():

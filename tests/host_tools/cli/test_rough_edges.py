@@ -117,3 +117,20 @@ def test_that_sims_summary_says_its_thrust_time_and_energy_count_from_the_impact
     assert main(["sim", "--strategy", "flip-and-flap", "--v0", "1"]) == 0
     line = capsys.readouterr().out.strip()
     assert "after the impact: rear thrust on " in line and " s, motors' electrical energy " in line and line.endswith(" J")
+
+
+def test_that_nan_samples_in_a_usd_log_are_warned_about_by_analyze(tmp_path, capsys):
+    from host_tools.logs.usdlog import encode_usd
+
+    types = ((3, "estAcceleration", (("acc.x", "f"), ("acc.y", "f"), ("acc.z", "f"))), (4, "g", (("gyro.y", "f"),)))
+    recs = []
+    for i in range(200):
+        recs.append((3, 1000 * i, (float("nan") if i in (50, 51) else 0.0, 0.0, 1.0)))
+        recs.append((4, 1000 * i + 1, (0.0,)))
+    p = tmp_path / "nan.bin"
+    p.write_bytes(encode_usd(types, recs))
+    assert main(["analyze", str(p)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"flipflap analyze: warning: {p}: acc.x has 2 non-finite samples (first nan at t = 0.050 s)"]
+    assert main(["log", "info", str(p)]) == 0  # reads nothing it does not show: no decoding, no warning
+    assert capsys.readouterr().err == ""
