@@ -4,7 +4,7 @@ Three sources, best first:
 1. the app's logged phase signal (`flipflap.phase`, sampled with the other logs),
 2. phase events (uSD `flipflapPhase` events, or a recording's "phase" events),
 3. the flight's own signals, for a flight without the app's logs: a maneuver is found only where
-   its signature is: the pitch held still into an acceleration spike (the impact), then a pitch
+   its signature is: the pitch held still into a deceleration along body x (the impact), then a pitch
    rotation of at least ImuSegmentationThresholds.flip_min_deg (the flip), measured from the
    integrated gyro.y and, when logged, from stateEstimate.pitch (the larger counts). The flap starts
    where the rear pair (motor.m2 + motor.m3) ramps up again after the impact when the motors are
@@ -91,7 +91,11 @@ PHASE_EVENT_NAMES = ("phase", USD_PHASE_EVENT)
 class ImuSegmentationThresholds:
     """Thresholds of the IMU-only segmentation."""
 
-    impact_g: float = 3.0  # acc norm above this is the impact spike
+    # The impact: the deceleration along body x (-acc.x, as the app's detector reads it) above this.
+    # The model's slowest impact in the envelope (0.5 m/s) decelerates 3.5 g as a 100 Hz log samples
+    # it; the real logs' largest along x, landings included, is 0.37 g (log30; their landings hit
+    # along z, 3 g and more in the norm). 1.5 g is 4x above the one and 2.3x below the other.
+    impact_g: float = 1.5
     # The approach holds its pitch into the wall (Fig. 8: 30 deg nose down, held): the smoothed
     # pitch rate stays under hold_rate_dps over the last hold_s before the spike. An ordinary
     # flight or a landing is rotating there (log30's landing: up to 110 deg/s).
@@ -338,15 +342,16 @@ def _on(t: np.ndarray, tx: np.ndarray, x: np.ndarray) -> np.ndarray:
     return x if tx.shape == t.shape and np.array_equal(tx, t) else np.interp(t, tx, x)
 
 
-def _maneuver(t: np.ndarray, acc: np.ndarray, pitch_rate: np.ndarray, p: ImuSegmentationThresholds,
+def _maneuver(t: np.ndarray, decel_x: np.ndarray, pitch_rate: np.ndarray, p: ImuSegmentationThresholds,
               pitch_est: np.ndarray | None = None) -> tuple[int, int, int] | str:
     """(approach start, impact, spike end) indices of the first spike with the maneuver's signature, else why none.
 
     pitch_est: stateEstimate.pitch on t [deg], when logged; the turn is the larger of its change and
     the integrated rate's (a 100 Hz log integrates a fast flip short)."""
-    runs = _runs(acc > p.impact_g)
+    runs = _runs(decel_x > p.impact_g)
     if not runs:
-        return f"no acceleration spike above {p.impact_g:g} g"
+        top = float(np.max(decel_x)) if decel_x.size else 0.0
+        return f"no deceleration along body x above {p.impact_g:g} g (the largest: {top:.2f} g)"
     dt = np.diff(t, prepend=t[0])
     pitch = np.cumsum(pitch_rate * dt)  # [deg], rectangle rule: the flip is tens of degrees, not fractions
     guard = p.smooth_s  # the smoothing spreads the spike's own rotation this far back
@@ -368,7 +373,8 @@ def _maneuver(t: np.ndarray, acc: np.ndarray, pitch_rate: np.ndarray, p: ImuSegm
             moving = np.flatnonzero((np.abs(pitch_rate) >= p.hold_rate_dps) & (t < t_imp - guard))
             start = int(moving[-1]) + 1 if moving.size else 0
             return start, int(a), int(end)
-    n = f"{len(runs)} spike{'s' if len(runs) > 1 else ''} above {p.impact_g:g} g (first at t = {t[runs[0][0]]:.3f} s)"
+    n = (f"{len(runs)} deceleration{'s' if len(runs) > 1 else ''} along body x above {p.impact_g:g} g "
+         f"(first at t = {t[runs[0][0]]:.3f} s)")
     if not held_any:
         return f"{n}, none after a held approach pitch (pitch rate under {p.hold_rate_dps:g} deg/s for {p.hold_s:g} s)"
     return (f"{n}, none followed by a flip: the largest rotation within {p.flip_window_s:g} s is "
@@ -390,7 +396,7 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
     t_last = float(t[-1])
     pitch_rate = -_smooth(t, gy, p.smooth_s)  # d(pitch)/dt [deg/s], nose-up positive
     pitch_est = _on(t, *log.signal(Sig.PITCH)) if log.has(Sig.PITCH) else None
-    found = _maneuver(t, acc, pitch_rate, p, pitch_est)
+    found = _maneuver(t, -log.signal(Sig.ACC[0])[1], pitch_rate, p, pitch_est)
     if isinstance(found, str):
         return Segmentation((), "imu", NO_TRIAL, note=found)
     i_start, i_imp, i_flip = found

@@ -114,16 +114,19 @@ def test_that_free_fall_after_the_impact_is_a_detachment():
 def test_that_a_crazyflie_standing_still_is_no_trial():
     seg = segment(read_log(fixture("log05")))
     assert seg.outcome == names.NO_TRIAL and not seg.is_trial and _phases(seg) == []
-    assert "no acceleration spike above 3 g" in seg.note
+    assert "no deceleration along body x above 1.5 g" in seg.note
 
 
 def test_that_an_ordinary_flight_ending_in_a_landing_is_no_trial():
     log = read_log(fixture("log30"))
     seg = segment_imu(log)
     assert seg.outcome == names.NO_TRIAL and _phases(seg) == [] and seg.impact_t_s is None
-    t_spike = float(seg.note.split("first at t = ")[1].split(" s")[0])
-    assert t_spike - log.time_span_s()[0] == pytest.approx(66.99, abs=0.01)  # the landing spike is seen ...
-    assert "none followed by a flip" in seg.note  # ... and is not taken for an impact
+    # The landing hits along body z (a spike above 3 g in the norm at 66.99 s), not along x as a wall does.
+    t, ax = log.signal("acc.x")
+    norm = np.sqrt(ax**2 + log.signal("acc.y")[1] ** 2 + log.signal("acc.z")[1] ** 2)
+    assert t[int(np.argmax(norm))] - log.time_span_s()[0] == pytest.approx(66.99, abs=0.01) and norm.max() > 3.0
+    largest = float(seg.note.split("the largest: ")[1].split(" g")[0])
+    assert "no deceleration along body x above 1.5 g" in seg.note and largest < 0.5
 
 
 def test_that_a_spike_without_a_held_approach_is_no_trial():
@@ -196,9 +199,9 @@ def test_that_a_nose_down_flip_is_segmented_like_a_nose_up_one():
 def test_that_a_flip_that_never_reverses_lasts_until_the_vehicle_is_still():
     t = np.arange(0.0, 2.0, 0.001)
     pitch = np.where(t < 0.5, -30.0, np.minimum(-30.0 + (t - 0.5) * 400.0, 90.0))  # 400 deg/s up to 90 deg
-    acc = np.ones_like(t)
-    acc[(t >= 0.49) & (t < 0.5)] = 8.0
-    log = FlightLog.from_blocks({"imu": {"t_s": t, "acc.x": 0 * t, "acc.y": 0 * t, "acc.z": acc,
+    acc_x = np.zeros_like(t)
+    acc_x[(t >= 0.49) & (t < 0.5)] = -8.0  # the wall stops the vehicle along body x
+    log = FlightLog.from_blocks({"imu": {"t_s": t, "acc.x": acc_x, "acc.y": 0 * t, "acc.z": 1.0 + 0 * t,
                                          "gyro.x": 0 * t, "gyro.y": -np.gradient(pitch, t), "gyro.z": 0 * t}})
     seg = segment(log)
     assert _phases(seg) == ["approach", "impact", "flip", "perched"]

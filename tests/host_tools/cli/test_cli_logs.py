@@ -156,8 +156,8 @@ def test_that_a_success_plot_of_a_log_with_nan_imu_names_the_file_in_one_line(tm
 def test_that_analyze_says_a_log_without_a_maneuver_holds_no_trial(capsys):
     assert main(["analyze", str(fixture("log05")), str(fixture("log30"))]) == 0
     out = capsys.readouterr().out
-    assert "log05: no trial: no acceleration spike above 3 g" in out
-    assert "log30: no trial:" in out and "none followed by a flip" in out
+    assert "log05: no trial: no deceleration along body x above 1.5 g" in out
+    assert "log30: no trial: no deceleration along body x above 1.5 g (the largest: 0.37 g)" in out
     assert "impact speed" not in out and "no trial in any of the 2 logs" in out
 
 
