@@ -2,9 +2,11 @@
 
 - impact time: the segmentation's impact instant.
 - impact speed: the simulation's v0 when the log's metadata holds it, else the
-  horizontal specific force (acc in the pitch plane, rotated by the pitch)
-  integrated from the start of the approach to the impact, assuming the
-  vehicle was still at that start.
+  estimator's horizontal velocity (stateEstimate.vx, .vy) just before the impact,
+  else its position's change over the last POSITION_SPAN_S, else (an estimate, said
+  so) the horizontal specific force (acc in the pitch plane, rotated by the pitch)
+  integrated from the start of the approach to the impact, assuming the vehicle
+  was still at that start.
 - flip apex pitch: the pitch at the flip's first turning point after the impact, the apex
   (signed: which way it flips depends on the airframe), from the app's tracked
   pitch (not folded at 90 deg), else the pitch at impact plus integrated
@@ -31,6 +33,14 @@ APPROACH_MAX_S = 3.0
 #: the flip's peak is looked for up to this long after the flap's start (the turn is sampled)
 FLIP_END_MARGIN_S = 0.05
 _META_CONTAINERS = ("config", "trial", "cfg", "params")
+#: The position's change over this span before the impact gives the speed: 5 samples at 100 Hz.
+POSITION_SPAN_S = 0.05
+#: ... ending this long before the impact's spike: the contact comes up to one 100 Hz tick before
+#: the tick that sees it, and the firmware's 30 Hz acc filter delays the spike a few ms more (the
+#: model at 2 m/s: contact at 0.799 s, spike at 0.810 s, the speed already down to 0.84 m/s at 0.800 s).
+CONTACT_GUARD_S = 0.02
+#: Every impact speed not measured says so by starting with this word.
+ESTIMATED = "estimated:"
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,19 @@ def _window(t: np.ndarray, t0: float, t1: float) -> slice:
 #: Around a found impact the gyro is integrated over this window [s before, s after]: over a whole
 #: log its bias drifts into whole turns (log30: ~210 deg in 67 s), over a maneuver a few degrees.
 GYRO_WINDOW_S = (2.0, 3.0)
+
+
+#: Where the paper's angle is logged, best first: the simulation's truth, else the app's tracked theta.
+THETA_SIGNALS = ("sim.theta", Sig.THETA)
+
+
+def theta_deg(log: FlightLog) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """(t_s, theta [deg], its signal) or None when the log has no paper angle."""
+    for n in THETA_SIGNALS:
+        if log.has(n):
+            t, y = log.signal(n)
+            return t, y, n
+    return None
 
 
 def pitch_deg(log: FlightLog, t_imp: float | None) -> tuple[np.ndarray, np.ndarray, str] | None:
@@ -161,6 +184,9 @@ def _impact_speed(log: FlightLog, seg: Segmentation) -> tuple[float | None, str]
     t_imp = seg.impact_t_s
     if t_imp is None:
         return None, "no impact found"
+    measured = _estimator_speed(log, t_imp)
+    if measured is not None:
+        return measured
     if not (log.has(Sig.ACC[0]) and log.has(Sig.ACC[2])):
         return None, f"needs {Sig.ACC[0]} and {Sig.ACC[2]}"
     t, ax = log.signal(Sig.ACC[0])
@@ -189,7 +215,33 @@ def _impact_speed(log: FlightLog, seg: Segmentation) -> tuple[float | None, str]
     # body x = (cos, sin), body z = (-sin, cos) in (forward, up) with pitch nose-up positive
     a_fwd = G0_MPS2 * (axw * np.cos(th) - azw * np.sin(th))
     v = float(np.sum(0.5 * (a_fwd[1:] + a_fwd[:-1]) * np.diff(tw)))
-    return abs(v), f"integrated horizontal specific force {why}, assumed still there; pitch from {src}"
+    return abs(v), f"{ESTIMATED} integrated horizontal specific force {why}, assumed still there; pitch from {src}"
+
+
+def _estimator_speed(log: FlightLog, t_imp: float) -> tuple[float, str] | None:
+    """The horizontal speed the estimator had just before the impact, from its velocity, else its position."""
+    vx, vy = Sig.VELOCITY
+    if log.has(vx):
+        t, v = log.signal(vx)
+        k = int(np.searchsorted(t, t_imp - CONTACT_GUARD_S + 1e-9, side="right")) - 1
+        if k >= 0:
+            w = float(np.interp(t[k], *log.signal(vy))) if log.has(vy) else 0.0
+            used = f"{vx}, {vy}" if log.has(vy) else vx
+            return float(np.hypot(v[k], w)), f"{used} at t = {t[k]:.3f} s, {t_imp - t[k]:.3f} s before the impact"
+    px, py = Sig.POSITION
+    if log.has(px):
+        t, x = log.signal(px)
+        k = int(np.searchsorted(t, t_imp - CONTACT_GUARD_S + 1e-9, side="right")) - 1
+        k0 = int(np.searchsorted(t, t_imp - CONTACT_GUARD_S - POSITION_SPAN_S, side="left"))
+        if k >= 0 and k0 < k and t[k] > t[k0]:
+            dy = 0.0
+            if log.has(py):
+                ty, y = log.signal(py)
+                dy = float(np.interp(t[k], ty, y) - np.interp(t[k0], ty, y))
+            used = f"{px}, {py}" if log.has(py) else px
+            speed = float(np.hypot(x[k] - x[k0], dy) / (t[k] - t[k0]))
+            return speed, f"{used} change over {t[k] - t[k0]:.3f} s before the impact"
+    return None
 
 
 def _thrust_on(log: FlightLog, t_imp: float | None) -> tuple[float | None, str]:

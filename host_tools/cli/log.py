@@ -14,14 +14,18 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, Tuple, Union
 
+import numpy as np
+
+from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
-from host_tools.logs.flightlog import FlightLog, jsonable
-from host_tools.logs.logio import read_log, write_csv, write_npz
+from host_tools.analysis.segment import PHASE_EVENT_NAMES, Sig
+from host_tools.logs.flightlog import FlightLog, LazyColumns, jsonable
+from host_tools.logs.cfcsv import looks_like_csv, session_of
+from host_tools.logs.logio import detect_format, read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
-from host_tools.analysis.segment import PHASE_EVENT_NAMES
 from sim_harness.vehicles.evidence import evidence_line, imu_evidence
 
 MAX_EVENTS_SHOWN = 20
@@ -35,29 +39,87 @@ def _field_text(event: str, key: str, value: Any) -> str:
     return str(value)
 
 
-def trial_paths(paths: Sequence[str]) -> list[str]:
+def _holds_cfclient_csv(folder: Path) -> bool:
+    """A sweep's trials.csv beside `sim -o` recordings is not a log: only cfclient CSVs count."""
+    for p in folder.glob("*.csv"):
+        try:
+            with open(p, "rb") as f:
+                if looks_like_csv(f.read(64)):
+                    return True
+        except OSError:
+            return True  # read_log names the problem
+    return False
+
+
+#: One flight: a path, or the cfclient block files of one logging session.
+Flight = Union[str, Tuple[str, ...]]
+
+
+def flight_label(flight: Flight) -> str:
+    """How output names a flight: its path, or its block files joined by ' + '."""
+    if isinstance(flight, str):
+        return flight
+    return " + ".join(flight[:1] + tuple(Path(f).name for f in flight[1:]))
+
+
+def trial_paths(paths: Sequence[str]) -> list[Flight]:
     """Each path, with a folder that is not itself a log (a `sim -o` or `sweep` output) replaced by
-    the recordings inside it, sorted; a folder with neither stays, for read_log's one-line error."""
-    out: list[str] = []
+    the recordings inside it, sorted; a folder with neither stays, for read_log's one-line error.
+    cfclient CSV files of one logging session (host_tools.logs.cfcsv.session_of) are one flight,
+    in the place of the first of them."""
+    out: list[Flight] = []
+    sessions: dict[str, int] = {}
     for p in paths:
         folder = Path(p)
-        if folder.is_dir() and not is_recording(folder) and not any(folder.glob("*.csv")):
+        if folder.is_dir() and not is_recording(folder) and not _holds_cfclient_csv(folder):
             inside = sorted(str(c) for c in folder.iterdir() if is_recording(c))
             if inside:
                 out.extend(inside)
                 continue
-        out.append(p)
+        key = session_of(folder) if folder.is_file() and detect_format(folder) == "cfclient" else None
+        if key is None:
+            out.append(p)
+        elif key in sessions:
+            k = sessions[key]
+            prev = out[k]
+            out[k] = (prev,) + (p,) if isinstance(prev, str) else prev + (p,)
+        else:
+            sessions[key] = len(out)
+            out.append(p)
     return out
 
 
-def load_logs(paths: Sequence[str], ignore_crc: bool, prog: str) -> list[FlightLog]:
-    """Read each file, printing its reader's warnings to stderr once."""
+#: The signals the analysis reads: checked for NaN and inf in a uSD log, whose columns are decoded
+#: only when read (a CSV's are checked as it is parsed, every column).
+ANALYSED = (*Sig.ACC, *Sig.GYRO, Sig.PITCH, *Sig.MOTORS, Sig.PHASE, Sig.THETA, Sig.APP_PITCH)
+
+
+def non_finite_warnings(log: FlightLog, where: str) -> list[str]:
+    """One line per analysed signal of a lazily decoded block that holds NaN or inf samples."""
+    out = []
+    for b in log.blocks:
+        if not isinstance(b.values, LazyColumns):
+            continue
+        for name in ANALYSED:
+            if name in b.values:
+                bad = ~np.isfinite(b.values[name])
+                if bad.any():
+                    k = int(np.flatnonzero(bad)[0])
+                    out.append(f"{where}: {name} has {int(bad.sum())} non-finite samples "
+                               f"(first {b.values[name][k]} at t = {b.t_s[k]:.3f} s)")
+    return out
+
+
+def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str, check_finite: bool = True) -> list[FlightLog]:
+    """Read each flight, printing its reader's warnings to stderr once. check_finite: also warn of NaN
+    or inf in the analysed signals of a uSD log (decoding them: `log info` does not)."""
     logs = []
     for p in paths:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            log = read_log(p, ignore_crc=ignore_crc)
-        for w in log.warnings:
+            log = read_log(list(p) if isinstance(p, tuple) else p, ignore_crc=ignore_crc)
+        found = log.warnings + (non_finite_warnings(log, flight_label(p)) if check_finite else [])
+        for w in found:
             print(f"{prog}: warning: {w}", file=sys.stderr)
         logs.append(log)
     return logs
@@ -75,7 +137,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     conv.add_argument("file", metavar="FILE")
     conv.add_argument("--to", required=True, choices=("csv", "npz"), help="output format")
     conv.add_argument("-o", "--out", required=True, metavar="OUT", help="npz file, or folder for csv")
-    conv.add_argument("--force", action="store_true", help="replace OUT if it exists")
+    conv.add_argument("--force", action="store_true", help=FORCE_HELP)
     conv.add_argument("--ignore-crc", action="store_true", help="read a uSD log whose CRC does not match")
     conv.set_defaults(_action=_convert)
 
@@ -104,7 +166,7 @@ def summary(path: str, log: FlightLog) -> dict[str, Any]:
 
 
 def _info(args: argparse.Namespace) -> int:
-    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log info")
+    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log info", check_finite=False)  # stays lazy
     s = summary(args.file, log)
     evidence = imu_evidence(log, Path(args.file).name)  # which vehicle flew it (docs/vehicles.md)
     if args.json:
@@ -134,12 +196,12 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _convert(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    if out.exists() and not args.force:
-        raise UsageError(f"{out} exists; choose another -o or add --force")
+    out = new_file(args.out, "-o", args.force)
+    if args.to == "npz" and out.suffix.lower() != ".npz":
+        raise UsageError(f"-o {out}: an npz log's name must end in .npz (got {out.suffix or 'no extension'!r})")
     if not out.parent.exists():
         raise UsageError(f"{out}: folder {out.parent} does not exist")
-    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log convert")
+    (log,) = load_logs([args.file], args.ignore_crc, "flipflap log convert", check_finite=False)
     if args.to == "npz" and out.is_dir():
         raise UsageError(f"{out} is a folder; npz needs a file name")
     if args.to == "csv" and out.exists() and not out.is_dir():

@@ -257,7 +257,8 @@ def run(args: argparse.Namespace) -> int:
             m = res.metrics
             print(f"{cfg.strategy}: {res.outcome} ({res.reason}); peak magnet demand "
                   f"{m['peak_magnet_demand_N']:.2f} N, peak pitch rate {m['peak_pitch_rate_dps']:.0f} deg/s, "
-                  f"thrust on {m['thrust_on_s']:.2f} s, {m['electrical_energy_J']:.1f} J", flush=True)
+                  f"after the impact: rear thrust on {m['thrust_on_s']:.2f} s, motors' electrical energy "
+                  f"{m['electrical_energy_J']:.1f} J", flush=True)
         if out is not None and write_error is None:
             try:
                 _write(out, res)
@@ -288,8 +289,12 @@ def _add_view_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_view_arguments(args: argparse.Namespace) -> None:
-    """Refuse a bad --animate/--slow before anything runs."""
+    """Refuse a bad --animate/--slow, and a flag that would do nothing, before anything runs."""
     animation.check_slow(args.slow)
+    if args.slow != 1.0 and args.animate is None:
+        raise UsageError("--slow goes with --animate (it sets the animation's speed)")
+    if args.force and args.out is None:
+        raise UsageError("--force goes with -o (it lets sim write into a non-empty folder)")
     if args.animate is not None:
         animation.check_output(args.animate)
 

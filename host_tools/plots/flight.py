@@ -13,6 +13,7 @@ One time base everywhere: the log's own clock (TIME_LABEL), the times analyze an
 from __future__ import annotations
 
 import textwrap
+import textwrap
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -31,7 +32,8 @@ from host_tools import names  # noqa: E402
 from host_tools.errors import UsageError  # noqa: E402
 from host_tools.logs.flightlog import FlightLog  # noqa: E402
 from host_tools.plots.output import make_parent, writing  # noqa: E402
-from host_tools.analysis.metrics import MOTOR_FULL, flip_extreme, flip_window_end, pitch_deg  # noqa: E402
+from host_tools.analysis.metrics import (  # noqa: E402
+    MOTOR_FULL, THETA_SIGNALS, flip_extreme, flip_window_end, pitch_deg, theta_deg)
 from host_tools.analysis.segment import (  # noqa: E402
     ABORT, APPROACH, DETACHED, FLAP, FLIP, IDLE, IMPACT, PERCHED, Segmentation, Sig, segment,
 )
@@ -45,7 +47,6 @@ TIME_LABEL = "time [s] (the log's clock)"
 THETA_LABEL = "theta, the paper's angle"
 PITCH_LABEL = "pitch, nose up"
 #: The paper angle the plots draw, best first: the simulation's truth, else the app's tracked theta.
-THETA_SIGNALS = ("sim.theta", Sig.THETA)
 #: Instants marked on the angle plot, numbered in the order they happen.
 KEY_INSTANTS = (
     (f"{APPROACH}_start", "approach"),
@@ -125,15 +126,6 @@ def shade_phases(ax: Axes, seg: Segmentation, shift_s: float = 0.0, labels: bool
     return out
 
 
-def theta_deg(log: FlightLog) -> tuple[np.ndarray, np.ndarray, str] | None:
-    """(t_s, theta [deg], its signal) or None when the log has no paper angle."""
-    for n in THETA_SIGNALS:
-        if log.has(n):
-            t, y = log.signal(n)
-            return t, y, n
-    return None
-
-
 def _angle(log: FlightLog, seg: Segmentation, angle: str) -> tuple[np.ndarray, np.ndarray, str, str]:
     if angle == "theta":
         th = theta_deg(log)
@@ -204,9 +196,28 @@ def _mark(ax: Axes, seg: Segmentation, t: np.ndarray, y: np.ndarray, shift_s: fl
     return out
 
 
+#: A panel's legend across its top, in headroom kept clear of the traces (LEGEND_HEADROOM): beside
+#: the panels it would take their width, over the data it would hide it.
+PANEL_LEGEND: dict[str, Any] = {"loc": "upper center", "ncol": 4, "fontsize": 7}
+#: The headroom above the data, as a fraction of the data's span, that the panel legend sits in.
+LEGEND_HEADROOM = 0.45
+
+
+def legend_headroom(ax: Axes) -> None:
+    """Raise the top of the y axis so the legend across the top lies above every trace."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + LEGEND_HEADROOM * (hi - lo))
+
+#: A simulated trial's index in a figure starts here: every simulation is dashed, never a flight.
+SIM_K = 100
+
+
 def _styles(k: int) -> dict[str, Any]:
-    """The first log solid, each other dashed or dotted: the same signal keeps its colour."""
-    return {} if k == 0 else {"ls": ("--", ":", "-.")[(k - 1) % 3], "alpha": 0.9}
+    """The first log solid, each other flight dotted or dash-dotted, every simulation dashed: the
+    same signal keeps its colour, and a flight never looks like a simulation."""
+    if k >= SIM_K:
+        return {"ls": "--", "alpha": 0.9}
+    return {} if k == 0 else {"ls": (":", "-.")[(k - 1) % 2], "alpha": 0.9}
 
 
 def plot_angles(log: FlightLog, ax: Axes, seg: Segmentation, label: str, shift_s: float = 0.0, k: int = 0,
@@ -264,7 +275,7 @@ def plot_imu(log: FlightLog, ax_acc: Axes | None = None, ax_gyro: Axes | None = 
         a.set_title(title)
         a.grid(True, alpha=0.3)
         if a.lines:
-            a.legend(loc="best", fontsize=7, ncol=4)
+            a.legend(**PANEL_LEGEND)
     return h
 
 
@@ -289,8 +300,9 @@ def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None
             h["lines"].append(ax.plot(t + shift_s, v / MOTOR_FULL, lw=0.9, color=c, label=name, **style)[0])
     if log.has(Sig.FLAP_THRUST):
         t, v = log.signal(Sig.FLAP_THRUST)
-        h["lines"].append(ax.plot(t + shift_s, v, color="k", lw=1.2, label=Sig.FLAP_THRUST,
-                                  **({"ls": "--"} | style))[0])
+        # Thick and solid for the first flight, in the log's own style after it: dashed is a simulation's.
+        h["lines"].append(ax.plot(t + shift_s, v, color="k", lw=2.0 if k == 0 else 1.2, label=Sig.FLAP_THRUST,
+                                  **({"alpha": 0.6} | style))[0])
     if k:
         _one_entry(h["lines"], label, style)
     # Room above full scale for the legend: a saturated flap runs along 1.0.
@@ -301,7 +313,7 @@ def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None
     ax.set_title("Motors")
     ax.grid(True, alpha=0.3)
     if ax.get_lines():
-        ax.legend(loc="upper center", fontsize=7, ncol=5)
+        ax.legend(**PANEL_LEGEND)
     return h
 
 
@@ -403,8 +415,10 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
             raise UsageError(f"cannot align at impact: no impact found in the {which} log")
     shifts = [0.0 if t_ref is None or sg.impact_t_s is None else t_ref - sg.impact_t_s for sg in segs]
     fig, axes = plt.subplots(4, 1, figsize=(10, 12.5), sharex=True, layout="constrained")
-    for k, ((log, name), sg, sh) in enumerate(zip(entries, segs, shifts)):
-        shown = name if sh == 0.0 else f"{name}, {sh:+.3f} s"
+    for i, ((log, name), sg, sh) in enumerate(zip(entries, segs, shifts)):
+        k = i if i < len(logs) else SIM_K + i - len(logs)
+        # A shift that prints as 0.000 s is none: "-0.000 s" on every trace said nothing.
+        shown = name if abs(sh) < 5e-4 else f"{name}, {sh:+.3f} s"
         plot_angles(log, axes[0], sg, shown, sh, k, mark=k == 0)
         plot_imu(log, axes[1], axes[2], sg, sh, k, label=shown, shade=k == 0)
         plot_motors(log, axes[3], sg, sh, k, label=shown, shade=k == 0)
@@ -435,7 +449,11 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
         axes[-1].set_xlim(lo, hi)
         _autoscale_y(axes)
     clip_angle_axis(axes[0])
-    fig.suptitle("; ".join(f"{name}: {outcome_text(sg)}" for (_, name), sg in zip(entries, segs)), fontsize=10)
+    for a in axes[1:3]:
+        legend_headroom(a)  # the motors' panel keeps its own, above full scale
+    # Wrapped inside the figure's width: one line per about 110 characters, never clipped.
+    title = "; ".join(f"{name}: {outcome_text(sg)}" for (_, name), sg in zip(entries, segs))
+    fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)
     return fig
 
 

@@ -1,5 +1,5 @@
 """The study's four limits by bisection, and how each moves across the bracket of every quantity
-nobody measured (the sensitivity table of docs/model.md).
+nobody measured (the sensitivity table of docs/model.md; the study's run in docs/envelope.md).
 
 Without scatter a trial at a given speed is deterministic (its IMU noise is seeded), so a limit is
 found by bisection, not by sweeping many trials: scan the speeds on a coarse ladder, take the
