@@ -1,7 +1,7 @@
 """The sitl runner's cffi extension: the app's firmware layer, the core and the firmware models (firmware_app/sitl).
 
 The sources are read in place from a checkout (an editable install); a wheel does not carry the firmware
-layer, so there cbuild reports the sources missing in one line.
+layer, so there load() says in one line that `flipflap sitl` needs a checkout.
 """
 
 from __future__ import annotations
@@ -33,9 +33,21 @@ EXTENSION = cbuild.Extension(
 )
 
 
-def load() -> ModuleType:
-    """The compiled module (building it first if needed); ImportError if it cannot be built."""
-    return cbuild.load(EXTENSION)
+#: Said when the firmware layer's C is absent: only a source checkout has firmware_app/, so the
+#: cure is a checkout, never the reinstall cbuild's generic message suggests.
+NOT_IN_A_WHEEL = ("flipflap sitl compiles the app's firmware layer from a source checkout (firmware_app/), "
+                  "which a wheel does not carry: clone the repository and run `make setup` there "
+                  "(an editable install)")
+
+
+def load(extension: cbuild.Extension | None = None) -> ModuleType:
+    """The compiled module of extension (default EXTENSION), building it first if needed; ImportError
+    if it cannot be built, SourcesMissingError naming the first missing file and saying a checkout is needed."""
+    extension = EXTENSION if extension is None else extension
+    missing = [p for p in extension.files() if not p.is_file()]
+    if missing:
+        raise cbuild.SourcesMissingError(f"{NOT_IN_A_WHEEL}; missing: {missing[0]}")
+    return cbuild.load(extension)
 
 
 if __name__ == "__main__":
