@@ -94,7 +94,7 @@ APP_TASK_LOGS: tuple[Var, ...] = (
 # Why the app refused a go (flipflapApp.refused indexes it; flipflap_app.h flipflapRefused_t).
 APP_REFUSALS: tuple[str, ...] = (
     "none", "params", "platform", "controller", "not_flying", "client_streaming", "motor_power_set",
-    "previous", "firmware",
+    "previous", "firmware", "probe_ms", "no_height", "too_low", "not_hover",
 )
 
 # Why a maneuver ended (flipflapApp.end indexes it; flipflap_app.h flipflapEnd_t).
@@ -200,6 +200,12 @@ APP_PARAMS: tuple[Param, ...] = (
 
 # The app's bench switch: never a trial's tunable (host tools leave it alone; a user sets it by hand).
 APP_BENCH_PARAM = Param("flipflap.bench", "UINT8", "", "", "1: propellers-off bench mode, go accepted on the ground")
+
+# The motor-cut probe's switch and length (docs/vehicles.md): set by hand, never a trial's tunable.
+APP_PROBE_PARAMS: tuple[Param, ...] = (
+    Param("flipflap.probeEnable", "UINT8", "", "", "1: fly the motor-cut probe once in hover"),
+    Param("flipflap.probeMs", "UINT8", "ms", "", "motor-cut probe length, 5..40 ms"),
+)
 
 # The firmware's tumble check: the app (not the host) turns it off for a
 # maneuver and restores it after; the host only records its value.

@@ -49,6 +49,16 @@ PARAM_ADD(PARAM_UINT16, m3, &model.motorPowerSet[2])
 PARAM_ADD(PARAM_UINT16, m4, &model.motorPowerSet[3])
 PARAM_GROUP_STOP(motorPowerSet)
 
+/* The decks' read-only init flags (PARAM_RONLY in the firmware; a client cannot write them there). */
+PARAM_GROUP_START(deck)
+PARAM_ADD(PARAM_UINT8, bcFlow, &model.deckFlow)            /* flowdeck_v1v2.c:329 */
+PARAM_ADD(PARAM_UINT8, bcFlow2, &model.deckFlow2)          /* flowdeck_v1v2.c:334 */
+PARAM_ADD(PARAM_UINT8, bcZRanger, &model.deckZRanger)      /* zranger.c:134 */
+PARAM_ADD(PARAM_UINT8, bcZRanger2, &model.deckZRanger2)    /* zranger2.c:166 */
+PARAM_ADD(PARAM_UINT8, bcLighthouse4, &model.deckLighthouse4)  /* lighthouse.c:112 */
+PARAM_ADD(PARAM_UINT8, bcLoco, &model.deckLoco)            /* locodeck.c:702 */
+PARAM_GROUP_STOP(deck)
+
 /* ---- registries ---- */
 #define MAX_GROUPS 12
 
@@ -816,6 +826,10 @@ void eventTrigger(const eventtrigger *event)
     model.eventsInStabilizer++;  /* usddeck.c: eventTrigger takes logBufferMutex, portMAX_DELAY */
   }
   model.eventName = event->name;
+  if (strcmp(event->name, "flipflapProbe") == 0) {
+    model.probeEvents++;
+    return;
+  }
   if (model.events < MODEL_MAX_EVENTS && event->payloadSize == 5) {
     const uint8_t *payload = (const uint8_t *)event->payload;
     uint32_t tick;

@@ -127,7 +127,16 @@ typedef struct {
   uint16_t motorPowerSet[4];
   uint16_t motors[4];        /* the ratios the motors got this step */
 
+  /* decks: 1 once initialised, as their read-only deck.* params (0 for a deck not fitted) */
+  uint8_t deckFlow;          /* deck.bcFlow (flowdeck_v1v2.c:329) */
+  uint8_t deckFlow2;         /* deck.bcFlow2 (flowdeck_v1v2.c:334) */
+  uint8_t deckZRanger;       /* deck.bcZRanger (zranger.c:134) */
+  uint8_t deckZRanger2;      /* deck.bcZRanger2 (zranger2.c:166) */
+  uint8_t deckLighthouse4;   /* deck.bcLighthouse4 (lighthouse.c:112) */
+  uint8_t deckLoco;          /* deck.bcLoco (locodeck.c:702) */
+
   /* events and console */
+  int probeEvents;           /* flipflapProbe events fired */
   int events;
   uint8_t eventPhase[MODEL_MAX_EVENTS];
   uint32_t eventTick[MODEL_MAX_EVENTS];

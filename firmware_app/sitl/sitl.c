@@ -30,6 +30,10 @@ void sitlInit(const sitlVehicle_t *vehicle)
     memset(&model.setpoint, 0, sizeof(model.setpoint));  // on the floor: the commander's boot null setpoint
     model.priority = COMMANDER_PRIORITY_DISABLE;
   }
+  model.deckFlow2 = vehicle->deck == SITL_DECK_FLOW2;
+  model.deckZRanger2 = vehicle->deck == SITL_DECK_ZRANGER2;
+  model.deckLighthouse4 = vehicle->deck == SITL_DECK_LIGHTHOUSE4;
+  model.deckLoco = vehicle->deck == SITL_DECK_LOCO;
   model.clientStreaming = vehicle->clientStreaming;
   model.motorPowerEnable = vehicle->motorPowerSet ? 1u : 0u;
   controllerOutOfTreeInit();
@@ -67,6 +71,17 @@ void sitlSetAttitude(float roll_deg, float pitch_deg)
 {
   model.state.attitude.roll = roll_deg;
   model.state.attitude.pitch = pitch_deg;
+}
+
+void sitlSetHeight(float z_m, float vz_mps)
+{
+  model.state.position.z = z_m;
+  model.state.velocity.z = vz_mps;
+}
+
+int sitlProbeEvents(void)
+{
+  return model.probeEvents;
 }
 
 int sitlHighLevel(int command)

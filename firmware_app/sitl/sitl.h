@@ -23,6 +23,13 @@
 #define SITL_PLATFORM_CF2 0u    /* Crazyflie 2.0 / 2.1 (device type CF20 / CF21 by the sensor) */
 #define SITL_PLATFORM_CF21BL 1u /* Crazyflie 2.1 Brushless (device type C21B) */
 
+/* Decks that measure the height (deck.* params), or none. */
+#define SITL_DECK_NONE 0u
+#define SITL_DECK_FLOW2 1u
+#define SITL_DECK_ZRANGER2 2u
+#define SITL_DECK_LIGHTHOUSE4 3u
+#define SITL_DECK_LOCO 4u
+
 /* High-level commands (as a client's high-level commander packets). */
 #define SITL_HL_TAKEOFF 0
 #define SITL_HL_LAND 1
@@ -36,6 +43,7 @@ typedef struct {
   bool motorPowerSet;    /* motorPowerSet.enable = 1 (each motor at its motorPowerSet.m*, 0) */
   uint8_t sensor;        /* FF_SENSOR_MPU9250 or FF_SENSOR_BMI088 */
   uint8_t platform;      /* SITL_PLATFORM_* */
+  uint8_t deck;          /* SITL_DECK_*: the deck that makes stateEstimate.z a height */
 } sitlVehicle_t;
 
 /** Boot: the models at t = 0 in the vehicle's state, the controller and the app initialised. */
@@ -52,6 +60,12 @@ void sitlSetImu(const float acc_g[3], const float gyro_dps[3]);
 
 /** What the estimator reports from the next step on: roll and pitch [deg], pitch nose up positive. */
 void sitlSetAttitude(float roll_deg, float pitch_deg);
+
+/** What the estimator reports from the next step on: stateEstimate.z [m] and .vz [m/s]. */
+void sitlSetHeight(float z_m, float vz_mps);
+
+/** flipflapProbe events fired so far. */
+int sitlProbeEvents(void);
 
 /** A high-level command (SITL_HL_*); the firmware's return code (0 accepted). */
 int sitlHighLevel(int command);

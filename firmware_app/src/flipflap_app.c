@@ -44,6 +44,8 @@
 
 /* Decoded by the host tools: one record per phase change, stamped in us by the uSD deck. */
 EVENTTRIGGER(flipflapPhase, uint8, phase, uint32, tick)
+/* One record per motor-cut probe: its length [ms] and its first sample's usecTimestamp() [us, low 32 bits]. */
+EVENTTRIGGER(flipflapProbe, uint8, ms, uint32, cutUs)
 
 /* The Crazyflie 2.1 Brushless's device type (platform_cf21bl.c:39). */
 #define FLIPFLAP_APP_BRUSHLESS_TYPE "C21B"
@@ -72,6 +74,19 @@ static struct {
 static paramVarId_t tumbleId;
 static paramVarId_t motorPowerId;
 
+/*
+ * The decks whose measurement makes stateEstimate.z a height: the flow deck's and the z-ranger's
+ * range finder (flowdeck_v1v2.c:329,334, zranger.c:134, zranger2.c:166) and the lighthouse and loco
+ * positioning systems (lighthouse.c:112, locodeck.c:702), each a read-only deck.* param that is 1
+ * once the deck is initialised. Without one, stateEstimate.z is the barometer's altitude above sea
+ * level (position_estimator_altitude.c:94-113), hundreds of metres whatever the height.
+ */
+static const char *const heightDecks[] = { "bcFlow", "bcFlow2", "bcZRanger", "bcZRanger2", "bcLighthouse4", "bcLoco" };
+#define FLIPFLAP_HEIGHT_DECKS (sizeof(heightDecks) / sizeof(heightDecks[0]))
+static paramVarId_t heightDeckIds[FLIPFLAP_HEIGHT_DECKS];
+static unsigned int probeCutsSeen;  // the controller's probe cuts already reported
+static uint8_t probeMsPosted;       // ms, the length of the latest probe posted
+
 // Log mirrors (names.APP_LOGS).
 static uint8_t logRefused;
 static uint8_t logEnd;
@@ -85,7 +100,7 @@ static const char *const endNames[FLIPFLAP_END_COUNT] = {
 
 static const char *const refusalNames[FLIPFLAP_REFUSED_COUNT] = {
   "none", "params", "platform", "controller", "not_flying", "client_streaming", "motor_power_set",
-  "previous", "firmware",
+  "previous", "firmware", "probe_ms", "no_height", "too_low", "not_hover",
 };
 
 static const char *const refusalTexts[FLIPFLAP_REFUSED_COUNT] = {
@@ -98,6 +113,10 @@ static const char *const refusalTexts[FLIPFLAP_REFUSED_COUNT] = {
   "motorPowerSet.enable overrides the motors",
   "the previous maneuver has not been handed back yet",
   "a firmware param the app needs was not found",
+  "flipflap.probeMs is outside 5..40 ms",
+  "no deck measures the height (flow, z-ranger, lighthouse or loco deck needed)",
+  "stateEstimate.z is below the probe's 0.5 m",
+  "not level and still (|roll|, |pitch| < 5 deg, |vz| < 0.2 m/s) for 1 s",
 };
 
 const char *flipflapAppEndName(int reason)
@@ -160,13 +179,28 @@ static void flipflapAppRefuse(flipflapRefused_t why)
   flipflapParamsGoReset();
 }
 
+static void flipflapAppRefuseProbe(flipflapRefused_t why)
+{
+  app.lastRefusal = why;
+  logRefused = (uint8_t)why;
+  DEBUG_PRINT("probe refused: %s\n", refusalTexts[why]);
+}
+
 static bool flipflapAppIsBrushless(void)
 {
   const char *type = platformConfigGetDeviceType();
   return (type != NULL) && (strcmp(type, FLIPFLAP_APP_BRUSHLESS_TYPE) == 0);
 }
 
-static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status)
+/* A motor-cut probe posted or cutting: no maneuver may start over it. */
+static bool flipflapAppProbeBusy(void)
+{
+  return flipflapHandoffPending(flipflapHandoffShared()) == FLIPFLAP_REQUEST_PROBE ||
+         atomic_load(&flipflapHandoffShared()->probeLeftMs) != 0u;
+}
+
+/* benchAllowed: a go in bench mode may start on the ground; a probe never does. */
+static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status, bool benchAllowed)
 {
   if (flipflapParamsConfig() == NULL || flipflapParamsValid() == NULL) {
     return FLIPFLAP_REFUSED_PARAMS;
@@ -178,7 +212,7 @@ static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status)
     return FLIPFLAP_REFUSED_CONTROLLER;
   }
   // supervisorCanFly() is true on the floor too (ReadyToFly, Landed: supervisor.c:132-140).
-  if (!supervisorCanFly() || (!supervisorIsFlying() && flipflapParamsBench() == 0u)) {
+  if (!supervisorCanFly() || (!supervisorIsFlying() && !(benchAllowed && flipflapParamsBench() != 0u))) {
     return FLIPFLAP_REFUSED_NOT_FLYING;
   }
   if (flipflapAppClientAbove() && commanderGetInactivityTime() < FLIPFLAP_APP_CLIENT_RECENT_MS) {
@@ -191,10 +225,71 @@ static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status)
   if (paramGetUint(motorPowerId) != 0u) {
     return FLIPFLAP_REFUSED_MOTOR_POWER;
   }
-  if (flipflapHandoffIsPending(flipflapHandoffShared()) || status->active) {
+  if (flipflapHandoffIsPending(flipflapHandoffShared()) || status->active || flipflapAppProbeBusy()) {
     return FLIPFLAP_REFUSED_PREVIOUS;
   }
   return FLIPFLAP_REFUSED_NONE;
+}
+
+static bool flipflapAppHasHeight(void)
+{
+  for (size_t i = 0; i < FLIPFLAP_HEIGHT_DECKS; i++) {
+    if (PARAM_VARID_IS_VALID(heightDeckIds[i]) && paramGetUint(heightDeckIds[i]) != 0u) {
+      return true;
+    }
+  }
+  return false;
+}
+
+/*
+ * The motor-cut probe (docs/vehicles.md): refused under go's own start conditions (bench mode
+ * excepted: it never runs on the ground) and unless the height is measured, at least 0.5 m, and the
+ * vehicle has hovered level and still for 1 s; then every motor off for probeMs samples, cut by the
+ * controller. One probe per enable: the param clears itself whatever the outcome.
+ */
+static void flipflapAppProbe(const flipflapStatus_t *status)
+{
+  flipflapParamsProbeReset();
+  const flipflapHandoff_t *shared = flipflapHandoffShared();
+  const uint8_t ms = flipflapParamsProbeMs();
+  flipflapRefused_t why = flipflapAppCheckStart(status, false);
+  if (why == FLIPFLAP_REFUSED_NONE && (ms < FLIPFLAP_PROBE_MS_MIN || ms > FLIPFLAP_PROBE_MS_MAX)) {
+    why = FLIPFLAP_REFUSED_PROBE_MS;
+  }
+  if (why == FLIPFLAP_REFUSED_NONE && !flipflapAppHasHeight()) {
+    why = FLIPFLAP_REFUSED_NO_HEIGHT;
+  }
+  if (why == FLIPFLAP_REFUSED_NONE && atomic_load(&shared->heightMm) < FLIPFLAP_PROBE_MIN_HEIGHT_MM) {
+    why = FLIPFLAP_REFUSED_TOO_LOW;
+  }
+  if (why == FLIPFLAP_REFUSED_NONE && atomic_load(&shared->stillMs) < FLIPFLAP_PROBE_STILL_MS) {
+    why = FLIPFLAP_REFUSED_NOT_HOVER;
+  }
+  if (why != FLIPFLAP_REFUSED_NONE) {
+    flipflapAppRefuseProbe(why);
+    return;
+  }
+  if (!flipflapHandoffPostProbe(flipflapHandoffShared(), ms)) {
+    flipflapAppRefuseProbe(FLIPFLAP_REFUSED_PREVIOUS);
+    return;
+  }
+  probeMsPosted = ms;
+  app.lastRefusal = FLIPFLAP_REFUSED_NONE;
+  logRefused = 0;
+  DEBUG_PRINT("motor-cut probe: every motor off for %u ms\n", (unsigned int)ms);
+}
+
+/* The controller's probe cuts become uSD events here, off the stabilizer task. */
+static void flipflapAppFireProbeEvents(void)
+{
+  const unsigned int cuts = atomic_load(&flipflapHandoffShared()->probeCuts);
+  if (cuts == probeCutsSeen) {
+    return;
+  }
+  probeCutsSeen = cuts;
+  eventTrigger_flipflapProbe_payload.ms = probeMsPosted;
+  eventTrigger_flipflapProbe_payload.cutUs = atomic_load(&flipflapHandoffShared()->probeCutUs);
+  eventTrigger(&eventTrigger_flipflapProbe);
 }
 
 static void flipflapAppSetLevel(void)
@@ -204,7 +299,7 @@ static void flipflapAppSetLevel(void)
 
 static void flipflapAppBegin(const flipflapStatus_t *status, uint32_t nowMs)
 {
-  const flipflapRefused_t why = flipflapAppCheckStart(status);
+  const flipflapRefused_t why = flipflapAppCheckStart(status, true);
   if (why != FLIPFLAP_REFUSED_NONE) {
     flipflapAppRefuse(why);
     return;
@@ -487,6 +582,10 @@ void flipflapAppInit(void)
   flipflapParamsLookUp();
   tumbleId = paramGetVarId("supervisor", "tmblChckEn");
   motorPowerId = paramGetVarId("motorPowerSet", "enable");
+  for (size_t i = 0; i < FLIPFLAP_HEIGHT_DECKS; i++) {
+    heightDeckIds[i] = paramGetVarId("deck", heightDecks[i]);
+  }
+  probeCutsSeen = atomic_load(&flipflapHandoffShared()->probeCuts);
   memset(&app, 0, sizeof(app));
   app.state = FLIPFLAP_APP_IDLE;
   app.lastEnd = FLIPFLAP_END_NONE;
@@ -502,6 +601,7 @@ void flipflapAppStep(uint32_t nowMs)
     (void)flipflapParamsCheck();
   }
   flipflapAppFirePhaseEvents();
+  flipflapAppFireProbeEvents();
   flipflapAppPrintNotes();
 
   flipflapStatus_t status;
@@ -512,6 +612,11 @@ void flipflapAppStep(uint32_t nowMs)
   }
 
   const uint8_t go = flipflapParamsGo();
+  if (flipflapParamsProbeEnable() != 0u && (app.state != FLIPFLAP_APP_IDLE || go != 0u)) {
+    // Never queued for later: a probe asked for during a maneuver would cut the motors whenever it ends.
+    flipflapParamsProbeReset();
+    flipflapAppRefuseProbe(FLIPFLAP_REFUSED_PREVIOUS);
+  }
   if (go != 0u && app.state != FLIPFLAP_APP_IDLE && app.state != FLIPFLAP_APP_RUNNING &&
       app.state != FLIPFLAP_APP_PREFEED) {
     flipflapAppRefuse(FLIPFLAP_REFUSED_PREVIOUS);
@@ -524,6 +629,8 @@ void flipflapAppStep(uint32_t nowMs)
       }
       if (go != 0u) {
         flipflapAppBegin(&status, nowMs);
+      } else if (flipflapParamsProbeEnable() != 0u) {
+        flipflapAppProbe(&status);
       }
       break;
     case FLIPFLAP_APP_PREFEED:

@@ -64,6 +64,16 @@
  * the 500 Hz attitude loop; it is a choice, not a measured settling time.
  */
 #define FLIPFLAP_APP_PREFEED_MS 300u
+/*
+ * The motor-cut probe runs only this high [mm]: in a cut of at most 40 ms the vehicle gains at most
+ * g T = 0.39 m/s of sink and loses as much again while the rotors spin back up (the deficit of any
+ * symmetric lag integrates to g T), a drop of g T^2 / 2 + g T tau_up = 8 mm + 20 mm at a 50 ms lag,
+ * 0.08 m at the bracket's 180 ms; 0.5 m leaves the altitude loop several times that to stop it.
+ */
+#define FLIPFLAP_PROBE_MIN_HEIGHT_MM 500
+/* ... and only after this long level (|roll|, |pitch| < 5 deg) and still (|vz| < 0.2 m/s) [ms]. */
+#define FLIPFLAP_PROBE_STILL_MS 1000u
+
 /** A missed wall is flown level at hover thrust for this long before the hand-back [ms]. */
 #define FLIPFLAP_APP_LEVEL_HOLD_MS 1000u
 
@@ -102,7 +112,11 @@ typedef enum {
   FLIPFLAP_REFUSED_MOTOR_POWER = 6,  /* motorPowerSet.enable overrides the motors */
   FLIPFLAP_REFUSED_PREVIOUS = 7,     /* the previous maneuver has not been handed back */
   FLIPFLAP_REFUSED_FIRMWARE = 8,     /* a firmware param the app needs was not found */
-  FLIPFLAP_REFUSED_COUNT = 9,
+  FLIPFLAP_REFUSED_PROBE_MS = 9,     /* probe: flipflap.probeMs outside 5..40 ms */
+  FLIPFLAP_REFUSED_NO_HEIGHT = 10,   /* probe: no deck measures the height (stateEstimate.z is the barometer's) */
+  FLIPFLAP_REFUSED_TOO_LOW = 11,     /* probe: stateEstimate.z below FLIPFLAP_PROBE_MIN_HEIGHT_MM */
+  FLIPFLAP_REFUSED_NOT_HOVER = 12,   /* probe: not level and still for FLIPFLAP_PROBE_STILL_MS */
+  FLIPFLAP_REFUSED_COUNT = 13,
 } flipflapRefused_t;
 
 /** Look up param ids (once) and reset the maneuver state. */

@@ -2,6 +2,7 @@
 /**
  * flipflap controller: binds the portable core to the stabilizer loop.
  */
+#include <limits.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
@@ -50,6 +51,16 @@
 /* The mean is used once it has seen four time constants of flight (98 % settled). */
 #define FLIPFLAP_HOVER_MEAN_MIN_SAMPLES 1024u
 
+/*
+ * The motor-cut probe's hover test (docs/vehicles.md): level within 5 deg (the estimator's roll and
+ * pitch) and still within 0.2 m/s vertically (stateEstimate.vz), so the specific force before the
+ * cut is the hover's 1 g along body z the spin-down fit starts from.
+ */
+#define FLIPFLAP_PROBE_LEVEL_DEG 5.0f
+#define FLIPFLAP_PROBE_STILL_MPS 0.2f
+/* stateEstimate.z as whole mm in the handoff, saturated here (1000 km: no vehicle's height). */
+#define FLIPFLAP_HEIGHT_MM_LIMIT 1000000000.0f
+
 static ffCore_t core;
 static ffOutput_t held;      // the core's command, held between 100 Hz ticks
 static bool active;          // a maneuver owns the motors (START taken, no RESET yet)
@@ -63,6 +74,8 @@ static uint8_t cause;        // flipflapCause_t latched with stopLatched or hand
 static uint32_t freeFallMs;  // ms of consecutive free-fall samples in flip or flap
 static float hoverMean;      // thrust command 0..65535, mean of ordinary flight (no maneuver)
 static uint32_t hoverSamples; // samples in hoverMean, saturating
+static uint32_t probeLeft;   // samples of the motor-cut probe still to cut (0: none)
+static uint32_t stillMs;     // ms of ordinary flight level and still, saturating
 static bool haveTick;        // tick/lastStep/lastUs hold the previous 100 Hz tick
 static uint32_t tick;        // 100 Hz ticks, counted from the step counter's differences (wraps mod 2^32)
 static stabilizerStep_t lastStep;
@@ -163,9 +176,23 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
                                    const stabilizerStep_t stabilizerStep)
 {
   uint8_t cmd = FF_CMD_NONE;
+  // Read before the take: the app may write the slot again once it is taken.
+  const uint8_t probeMs = (flipflapHandoffPending(flipflapHandoffShared()) == FLIPFLAP_REQUEST_PROBE)
+                              ? flipflapHandoffShared()->probeMs : 0u;
 
   switch (flipflapHandoffTake(flipflapHandoffShared(), &startConfig)) {
+    case FLIPFLAP_REQUEST_PROBE:
+      // Cut from this very sample; a maneuver's START (never posted while a probe runs) would end it.
+      if (!active) {
+        probeLeft = probeMs;
+        atomic_store(&flipflapHandoffShared()->probeCutUs, (unsigned int)(uint32_t)usecTimestamp());
+        atomic_fetch_add(&flipflapHandoffShared()->probeCuts, 1u);
+        atomic_store(&flipflapHandoffShared()->probeLeftMs, (unsigned int)probeLeft);
+      }
+      break;
     case FLIPFLAP_REQUEST_START:
+      probeLeft = 0u;
+      atomic_store(&flipflapHandoffShared()->probeLeftMs, 0u);
       // A refused config leaves the core unusable: it then reports an abort
       // with motors off, which ends the maneuver through the app.
       // A START posted before a (re)init is taken lost: it ends at once.
@@ -291,6 +318,9 @@ void controllerOutOfTreeInit(void)
   freeFallMs = 0;
   hoverMean = 0.0f;
   hoverSamples = 0u;
+  probeLeft = 0u;
+  stillMs = 0u;
+  atomic_store(&flipflapHandoffShared()->probeLeftMs, 0u);
   haveTick = false;
   beat = 0;
   lastPhase = FF_PHASE_IDLE;
@@ -300,6 +330,33 @@ void controllerOutOfTreeInit(void)
     held.abortReason = FF_ABORT_STOP;
     atomic_fetch_or(&flipflapHandoffShared()->notes, FLIPFLAP_NOTE_REINIT);
   }
+}
+
+/* The probe's preconditions as the estimator sees them, for the app task's check. */
+static void flipflapControllerTrackHover(const state_t *state)
+{
+  const float roll = state->attitude.roll;
+  const float pitch = state->attitude.pitch;
+  const float vz = state->velocity.z;
+  const float lim = FLIPFLAP_PROBE_LEVEL_DEG;
+  const float still = FLIPFLAP_PROBE_STILL_MPS;
+  // Written so that NaN fails every comparison, hence the test.
+  const bool hovering = (roll < lim) && (roll > -lim) && (pitch < lim) && (pitch > -lim) && (vz < still) &&
+                        (vz > -still);
+  if (hovering && !active && probeLeft == 0u && supervisorIsFlying()) {
+    stillMs = (stillMs < UINT16_MAX) ? stillMs + 1u : stillMs;
+  } else {
+    stillMs = 0u;
+  }
+  atomic_store(&flipflapHandoffShared()->stillMs, (unsigned int)stillMs);
+  const float zMm = state->position.z * 1000.0f;
+  int heightMm = INT_MIN;
+  if (zMm > -FLIPFLAP_HEIGHT_MM_LIMIT && zMm < FLIPFLAP_HEIGHT_MM_LIMIT) {
+    heightMm = (int)zMm;
+  } else if (zMm >= FLIPFLAP_HEIGHT_MM_LIMIT) {
+    heightMm = (int)FLIPFLAP_HEIGHT_MM_LIMIT;
+  }
+  atomic_store(&flipflapHandoffShared()->heightMm, heightMm);
 }
 
 bool controllerOutOfTreeTest(void)
@@ -361,6 +418,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
   if (flipflapControllerFreeFall(sensors) && !stopLatched) {
     flipflapControllerLatchStop(FLIPFLAP_CAUSE_FREE_FALL);
   }
+  flipflapControllerTrackHover(state);
   // ---- per-sample hook: the 1 kHz cut watch of the core goes here ----
 
   if (RATE_DO_EXECUTE(RATE_100_HZ, stabilizerStep)) {
@@ -371,7 +429,13 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
     // No maneuver, or handed back: fly the commander's setpoint as the stock
     // firmware would.
     controllerPid(control, setpoint, sensors, state, stabilizerStep);
-    if (refused) {
+    if (probeLeft > 0u) {
+      // The probe: motors off for its samples while the PID keeps flying the commander's setpoint
+      // underneath, so the motors come back to the PID's own command, level and powered.
+      flipflapControlOff(control);
+      probeLeft--;
+      atomic_store(&flipflapHandoffShared()->probeLeftMs, (unsigned int)probeLeft);
+    } else if (refused) {
       flipflapControlOff(control);
     } else if (!active && supervisorIsFlying() && control->controlMode == controlModeLegacy) {
       hoverMean = (hoverSamples == 0u) ? control->thrust

@@ -35,6 +35,12 @@ void flipflapHandoffInit(flipflapHandoff_t *handoff)
   memset(&handoff->config, 0, sizeof(handoff->config));
   atomic_init(&handoff->hoverThrust, 0u);
   atomic_init(&handoff->notes, 0u);
+  handoff->probeMs = 0u;
+  atomic_init(&handoff->probeLeftMs, 0u);
+  atomic_init(&handoff->probeCuts, 0u);
+  atomic_init(&handoff->probeCutUs, 0u);
+  atomic_init(&handoff->stillMs, 0u);
+  atomic_init(&handoff->heightMm, 0);
   atomic_init(&handoff->phaseHead, 0u);
   atomic_init(&handoff->phaseTail, 0u);
 }
@@ -68,6 +74,16 @@ bool flipflapHandoffPost(flipflapHandoff_t *handoff, flipflapRequest_t request,
   const unsigned int posted = atomic_load_explicit(&handoff->postSeq, memory_order_relaxed);
   atomic_store_explicit(&handoff->postSeq, posted + 1u, memory_order_release);
   return true;
+}
+
+bool flipflapHandoffPostProbe(flipflapHandoff_t *handoff, uint8_t probeMs)
+{
+  if (flipflapHandoffIsPending(handoff)) {
+    return false;
+  }
+  // Written while the app owns the slot; the post's release publishes it with the request.
+  handoff->probeMs = probeMs;
+  return flipflapHandoffPost(handoff, FLIPFLAP_REQUEST_PROBE, NULL);
 }
 
 flipflapRequest_t flipflapHandoffTake(flipflapHandoff_t *handoff, ffConfig_t *config)

@@ -22,6 +22,7 @@ typedef enum {
   FLIPFLAP_REQUEST_START = 1,  /* init the core with config, then FF_CMD_START */
   FLIPFLAP_REQUEST_STOP = 2,   /* FF_CMD_STOP: abort, motors off */
   FLIPFLAP_REQUEST_RESET = 3,  /* maneuver over: core back to idle, pass-through flight */
+  FLIPFLAP_REQUEST_PROBE = 4,  /* motor-cut probe: every motor off for probeMs samples, then the PID's command */
 } flipflapRequest_t;
 
 /** Why the controller stopped a maneuver, or handed it back, on its own. */
@@ -62,6 +63,12 @@ typedef struct {
   atomic_uint status;     /* controller: packed flipflapStatus_t */
   uint8_t request;        /* flipflapRequest_t, owned by the app while postSeq == takeSeq */
   ffConfig_t config;      /* for START, same ownership as request */
+  uint8_t probeMs;        /* for PROBE: samples (ms at 1 kHz) of motors off, same ownership as request */
+  atomic_uint probeLeftMs;  /* controller: samples of the probe's cut still to come (0: none running) */
+  atomic_uint probeCuts;    /* controller: probe cuts begun since boot */
+  atomic_uint probeCutUs;   /* controller: usecTimestamp() of the latest cut's first sample, low 32 bits */
+  atomic_uint stillMs;      /* controller: ms of ordinary flight level and still (probe precondition), saturating */
+  atomic_int heightMm;      /* controller: stateEstimate.z [mm], saturated; INT_MIN when not finite */
   atomic_uint hoverThrust;  /* controller: mean thrust command (0..65535) of ordinary flight before START */
   atomic_uint notes;        /* controller sets FLIPFLAP_NOTE_* bits, the app clears them */
   atomic_uint phaseHead;    /* controller: phase changes pushed */
@@ -81,6 +88,9 @@ void flipflapHandoffInit(flipflapHandoff_t *handoff);
  */
 bool flipflapHandoffPost(flipflapHandoff_t *handoff, flipflapRequest_t request,
                          const ffConfig_t *config);
+
+/** App side: post a PROBE of probeMs samples; false while the previous request has not been taken. */
+bool flipflapHandoffPostProbe(flipflapHandoff_t *handoff, uint8_t probeMs);
 
 /**
  * Controller side: the request waiting to be taken, without taking it

@@ -26,6 +26,8 @@
 static ffParams_t shadow;           // written by the param system
 static uint8_t go;                  // flipflap.go
 static uint8_t bench;               // flipflap.bench
+static uint8_t probeEnable;         // flipflap.probeEnable
+static uint8_t probeMs = FLIPFLAP_PROBE_MS_DEFAULT;  // flipflap.probeMs [ms]
 static ffParams_t valid;            // last valid set
 static ffConfig_t validConfig;
 static bool validOk;               // a set has passed the check
@@ -33,6 +35,7 @@ static atomic_bool dirty;
 static atomic_bool benchChanged;
 static bool isInit;
 static paramVarId_t goId;
+static paramVarId_t probeEnableId;
 
 typedef struct {
   const char *name;     // param name inside the group
@@ -166,6 +169,8 @@ void flipflapParamsInit(void)
   flipflapParamsDefault(&shadow);
   go = 0;
   bench = 0;
+  probeEnable = 0;
+  probeMs = FLIPFLAP_PROBE_MS_DEFAULT;
   atomic_init(&benchChanged, false);
   memset(&valid, 0, sizeof(valid));
   memset(&validConfig, 0, sizeof(validConfig));
@@ -174,6 +179,7 @@ void flipflapParamsInit(void)
     entries[i].id = (paramVarId_t){ .id = 0xffffu, .index = 0xffffu };
   }
   goId = (paramVarId_t){ .id = 0xffffu, .index = 0xffffu };
+  probeEnableId = goId;
   atomic_init(&dirty, false);
   isInit = true;
   // The defaults must pass the check; if they did not, no config is valid
@@ -187,6 +193,7 @@ void flipflapParamsLookUp(void)
     entries[i].id = paramGetVarId("flipflap", entries[i].name);
   }
   goId = paramGetVarId("flipflap", "go");
+  probeEnableId = paramGetVarId("flipflap", "probeEnable");
 }
 
 bool flipflapParamsTakeDirty(void)
@@ -248,6 +255,25 @@ uint8_t flipflapParamsBench(void)
 bool flipflapParamsTakeBenchChanged(void)
 {
   return atomic_exchange(&benchChanged, false);
+}
+
+uint8_t flipflapParamsProbeEnable(void)
+{
+  return *(volatile const uint8_t *)&probeEnable;
+}
+
+void flipflapParamsProbeReset(void)
+{
+  if (PARAM_VARID_IS_VALID(probeEnableId)) {
+    paramSetInt(probeEnableId, 0);
+  } else {
+    probeEnable = 0;
+  }
+}
+
+uint8_t flipflapParamsProbeMs(void)
+{
+  return *(volatile const uint8_t *)&probeMs;
 }
 
 uint8_t flipflapParamsGo(void)
@@ -313,4 +339,8 @@ PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, flapArmRate, &shadow.flapArmRate_dps, &flip
 PARAM_ADD(PARAM_UINT8, go, &go)
 /** @brief 1: propellers-off bench mode, go accepted on the ground (console says so) [0/1] */
 PARAM_ADD_WITH_CALLBACK(PARAM_UINT8, bench, &bench, &flipflapParamsBenchChanged)
+/** @brief 1: fly the motor-cut probe once in hover (0 at boot, back to 0 after; docs/vehicles.md) [0/1] */
+PARAM_ADD(PARAM_UINT8, probeEnable, &probeEnable)
+/** @brief Motor-cut probe length, 5..40 (others refused at the probe) [ms] */
+PARAM_ADD(PARAM_UINT8, probeMs, &probeMs)
 PARAM_GROUP_STOP(flipflap)

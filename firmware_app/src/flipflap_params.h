@@ -46,6 +46,25 @@ uint8_t flipflapParamsBench(void);
 /** True once since the last call if flipflap.bench was written. */
 bool flipflapParamsTakeBenchChanged(void);
 
+/*
+ * The motor-cut probe (docs/vehicles.md): every motor off for flipflap.probeMs samples in hover, so
+ * the uSD log shows the rotors' spin-down. 40 ms at most: in a cut of T the vehicle gains at most
+ * g T of sink (0.39 m/s at 40 ms) whatever the spin-down, and loses as much again while the rotors
+ * spin back up; 5 ms at least: shorter cuts leave too few 1 kHz samples of the decay to fit.
+ */
+#define FLIPFLAP_PROBE_MS_MIN 5u
+#define FLIPFLAP_PROBE_MS_MAX 40u
+#define FLIPFLAP_PROBE_MS_DEFAULT 30u
+
+/** flipflap.probeEnable as last written [0/1] (0 at boot, never persisted). */
+uint8_t flipflapParamsProbeEnable(void);
+
+/** Set flipflap.probeEnable back to 0: one probe per enable (the client sees the change). */
+void flipflapParamsProbeReset(void);
+
+/** flipflap.probeMs as last written [ms]; the app refuses a probe outside FLIPFLAP_PROBE_MS_MIN..MAX. */
+uint8_t flipflapParamsProbeMs(void);
+
 /** flipflap.go as last written [0/1]. */
 uint8_t flipflapParamsGo(void);
 

@@ -37,6 +37,8 @@ def _summary(path: Path, outcome: dict[str, Any]) -> str:
                      "  after the end: motors on to the end of the run")
         if powered:
             lines.append(f"  after the end, before that: each motor at {min(powered)} or more")
+    lines += [f"  every motor off {a:.3f}-{b:.3f} s ({round((b - a) * 1000) + 1} samples)"
+              for a, b in outcome["motors_off"]]
     peak = max((max(row[1:]) for row in rows), default=0)
     lines.append(f"  motors: peak {peak}, at {rows[-1][0]:.2f} s {rows[-1][1:]}" if rows else "  motors: none")
     return "\n".join(lines)

@@ -12,7 +12,8 @@ from host_tools.sitl import build
 from host_tools.sitl.scenario import CONTROLLERS, Event, Scenario
 
 HOVER_ACC_G = (0.0, 0.0, 1.0)  # level hover before the first imu event
-MOTOR_PERIOD_MS = 10  # the "motors" series: one row every 10 ms
+DECK_IDS = {"none": "SITL_DECK_NONE", "flow2": "SITL_DECK_FLOW2", "zranger2": "SITL_DECK_ZRANGER2",
+            "lighthouse4": "SITL_DECK_LIGHTHOUSE4", "loco": "SITL_DECK_LOCO"}
 HIGH_LEVEL_IDS = {"takeoff": "SITL_HL_TAKEOFF", "land": "SITL_HL_LAND", "stop": "SITL_HL_STOP",
                   "go_to": "SITL_HL_GO_TO"}
 
@@ -44,8 +45,10 @@ def _simulate(scenario: Scenario) -> dict[str, Any]:
         "motorPowerSet": v.motor_power_set,
         "sensor": 1 if v.sensor == "bmi088" else 0,
         "platform": lib.SITL_PLATFORM_CF21BL if v.platform == "cf21bl" else lib.SITL_PLATFORM_CF2,
+        "deck": getattr(lib, DECK_IDS[v.deck]),
     })
     lib.sitlInit(vehicle)
+    lib.sitlSetHeight(v.z_m, 0.0)
     _check_params(lib, ffi, scenario)
     for name, value in scenario.params:
         lib.sitlParamWrite(*_split(name), value)
@@ -73,6 +76,8 @@ def _simulate(scenario: Scenario) -> dict[str, Any]:
             reading = (event.acc_g, event.gyro_dps)
             revert = (t_ms + round(event.for_s * 1000), previous) if event.for_s is not None else None
             set_imu(*reading)
+        if event.z_m is not None and event.vz_mps is not None:
+            lib.sitlSetHeight(event.z_m, event.vz_mps)
         if event.pitch_deg is not None:
             lib.sitlSetAttitude(0.0, event.pitch_deg)
 
@@ -81,6 +86,7 @@ def _simulate(scenario: Scenario) -> dict[str, Any]:
     phases: list[dict[str, Any]] = []
     motors: list[list[float]] = []
     end: dict[str, Any] | None = None
+    off: list[list[float]] = []  # [first, last] 1 kHz sample of each stretch of every motor off
     last_phase = -1
     out = ffi.new("uint16_t[4]")
     until_ms = round(scenario.until_s * 1000)
@@ -99,8 +105,13 @@ def _simulate(scenario: Scenario) -> dict[str, Any]:
         if end is None and lib.sitlEndReason() != 0:
             end = {"t_s": t_s, "phase": names.PHASES[phase],
                    "reason": ffi.string(lib.sitlEndName(lib.sitlEndReason())).decode()}
-        if t_ms % MOTOR_PERIOD_MS == 0:
-            lib.sitlMotors(out)
+        lib.sitlMotors(out)
+        if not any(out[0:4]):
+            if off and off[-1][1] == (t_ms - 1) / 1000:
+                off[-1][1] = t_s
+            else:
+                off.append([t_s, t_s])
+        if t_ms % scenario.motor_period_ms == 0:
             motors.append([t_s, *(int(m) for m in out)])
     refusal = lib.sitlRefusal()
     abort = lib.sitlAbortReason()
@@ -110,6 +121,8 @@ def _simulate(scenario: Scenario) -> dict[str, Any]:
         "motors": motors,
         "end": end,
         "abort": names.ABORT_REASONS[abort] if abort != 0 else None,
+        "motors_off": off,  # each stretch of every motor at 0, [first, last] sample (1 kHz)
+        "probe_events": lib.sitlProbeEvents(),  # flipflapProbe uSD events fired
         "pid_resets": lib.sitlPidResets(),  # the stock PID's setpoint-mode-change resets
         "pid_reset_t_s": lib.sitlPidResetMs() / 1000,
         "console": ffi.string(lib.sitlConsole()).decode().splitlines(),

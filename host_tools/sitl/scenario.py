@@ -16,6 +16,8 @@ CONTROLLERS = {"pid": 1, "mellinger": 2, "indi": 3, "brescianini": 4, "lee": 5, 
 SENSORS = ("mpu9250", "bmi088")
 PLATFORMS = ("cf2", "cf21bl")
 HIGH_LEVEL = ("takeoff", "land", "stop", "go_to")
+# the decks that make stateEstimate.z a height (the probe needs one; docs/vehicles.md)
+DECKS = ("none", "flow2", "zranger2", "lighthouse4", "loco")
 MAX_UNTIL_S = 60.0
 
 
@@ -27,6 +29,8 @@ class Vehicle:
     motor_power_set: bool = False
     sensor: str = "mpu9250"
     platform: str = "cf2"
+    deck: str = "none"
+    z_m: float = 0.0  # stateEstimate.z at t = 0
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,8 @@ class Event:
     pitch_deg: float | None = None  # stateEstimate.pitch with this reading (nose up positive); None: unchanged
     hl: str | None = None
     client_setpoint: bool | None = None
+    z_m: float | None = None  # stateEstimate.z from then on (a height event)
+    vz_mps: float | None = None  # stateEstimate.vz from then on
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,7 @@ class Scenario:
     events: tuple[Event, ...]
     until_s: float
     source: str = ""  # the file, for messages
+    motor_period_ms: int = 10  # the "motors" series' period
 
 
 def _fail(where: str, message: str) -> UsageError:
@@ -111,23 +118,29 @@ def _vehicle(obj: Any, where: str) -> Vehicle:
         motor_power_set=_flag(d.get("motor_power_set", v.motor_power_set), f"{where}.motor_power_set"),
         sensor=_choice(d.get("sensor", v.sensor), f"{where}.sensor", SENSORS),
         platform=_choice(d.get("platform", v.platform), f"{where}.platform", PLATFORMS),
+        deck=_choice(d.get("deck", v.deck), f"{where}.deck", DECKS),
+        z_m=_number(d.get("z_m", v.z_m), f"{where}.z_m", -1000.0, 10000.0),
     )
 
 
 def _event(obj: Any, where: str, until_s: float) -> Event:
-    d = _keys(obj, where, ("t_s", "param", "imu", "for_s", "hl", "client_setpoint"))
+    d = _keys(obj, where, ("t_s", "param", "imu", "for_s", "hl", "client_setpoint", "height"))
     if "t_s" not in d:
         raise _fail(where, "missing t_s")
     t_s = _number(d["t_s"], f"{where}.t_s", 0.0, until_s)
-    kinds = [k for k in ("param", "imu", "hl", "client_setpoint") if k in d]
+    kinds = [k for k in ("param", "imu", "hl", "client_setpoint", "height") if k in d]
     if len(kinds) != 1:
-        raise _fail(where, "needs exactly one of param, imu, hl, client_setpoint")
+        raise _fail(where, "needs exactly one of param, imu, hl, client_setpoint, height")
     if "for_s" in d and kinds[0] != "imu":
         raise _fail(f"{where}.for_s", "only an imu event lasts for_s")
     if kinds[0] == "param":
         return Event(t_s=t_s, param=_params(d["param"], f"{where}.param"))
     if kinds[0] == "hl":
         return Event(t_s=t_s, hl=_choice(d["hl"], f"{where}.hl", HIGH_LEVEL))
+    if kinds[0] == "height":
+        h = _keys(d["height"], f"{where}.height", ("z_m", "vz_mps"))
+        return Event(t_s=t_s, z_m=_number(h.get("z_m", 0.0), f"{where}.height.z_m", -1000.0, 10000.0),
+                     vz_mps=_number(h.get("vz_mps", 0.0), f"{where}.height.vz_mps", -100.0, 100.0))
     if kinds[0] == "client_setpoint":
         return Event(t_s=t_s, client_setpoint=_flag(d["client_setpoint"], f"{where}.client_setpoint"))
     imu = _keys(d["imu"], f"{where}.imu", ("acc_g", "gyro_dps", "pitch_deg"))
@@ -140,7 +153,10 @@ def _event(obj: Any, where: str, until_s: float) -> Event:
 
 def parse(obj: Any, where: str) -> Scenario:
     """A scenario from its decoded JSON; where names the file in messages."""
-    d = _keys(obj, where, ("vehicle", "params", "events", "until_s"))
+    d = _keys(obj, where, ("vehicle", "params", "events", "until_s", "motor_period_ms"))
+    period = _number(d.get("motor_period_ms", 10), f"{where}: motor_period_ms", 1, 10)
+    if period != int(period):
+        raise _fail(f"{where}: motor_period_ms", f"expected a whole number of ms in [1, 10], got {period!r}")
     until_s = _number(d.get("until_s", 4.0), f"{where}: until_s", 0.001, MAX_UNTIL_S)
     events = d.get("events", [])
     if not isinstance(events, list):
@@ -152,6 +168,7 @@ def parse(obj: Any, where: str) -> Scenario:
                             key=lambda e: e.t_s)),
         until_s=until_s,
         source=where,
+        motor_period_ms=int(period),
     )
 
 

@@ -118,7 +118,7 @@ def declared(runner: Path) -> tuple[dict[str, str], dict[str, str], list[str]]:
 def test_that_the_app_declares_exactly_the_params_of_names_py(runner: Path) -> None:
     params, _, _ = declared(runner)
     ours = {name: ctype for name, ctype in params.items() if name.startswith(names.APP_GROUP + ".")}
-    assert ours == {p.name: p.ctype for p in (*names.APP_PARAMS, names.APP_BENCH_PARAM)}
+    assert ours == {p.name: p.ctype for p in (*names.APP_PARAMS, names.APP_BENCH_PARAM, *names.APP_PROBE_PARAMS)}
 
 
 def test_that_the_app_declares_exactly_the_logs_of_names_py(runner: Path) -> None:
@@ -161,7 +161,7 @@ def brief_lines() -> list[tuple[str, str, str]]:
 
 
 def test_that_every_param_and_log_has_a_brief_with_its_unit_above_it() -> None:
-    params = (*names.APP_PARAMS, names.APP_BENCH_PARAM)
+    params = (*names.APP_PARAMS, names.APP_BENCH_PARAM, *names.APP_PROBE_PARAMS)
     units = {v.name: v.unit for v in (*params, *names.APP_LOGS, *names.APP_TASK_LOGS)}
     entries = brief_lines()
     assert len(entries) == len(params) + len(names.APP_LOGS) + len(names.APP_TASK_LOGS)

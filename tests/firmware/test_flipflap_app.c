@@ -1150,6 +1150,62 @@ typedef struct {
 
 } testCase_t;
 
+/* ---------------------------------------------------------------- motor-cut probe */
+
+/* Flying level and still over a flow deck at z_m, for long enough to probe. */
+static void probeReady(float z_m)
+{
+  boot();
+  model.deckFlow2 = 1u;
+  model.state.position.z = z_m;
+  model.state.velocity.z = 0.0f;
+  modelRunMs(FLIPFLAP_PROBE_STILL_MS + 100u);
+}
+
+static void test_that_a_probe_clears_its_enable_and_cuts_every_motor_for_probe_ms(void)
+{
+  probeReady(1.0f);
+  CHECK(modelParamWrite("flipflap", "probeMs", 20));
+  CHECK(modelParamWrite("flipflap", "probeEnable", 1));
+  uint32_t off = 0u;
+  for (int i = 0; i < 100; i++) {
+    modelRunMs(1);
+    off += modelMotorsOff() ? 1u : 0u;
+  }
+  CHECK(off == 20u);
+  CHECK(modelParamRead("flipflap", "probeEnable") == 0.0);
+  CHECK(flipflapAppLastRefusal() == FLIPFLAP_REFUSED_NONE);
+  CHECK(model.probeEvents == 1);
+  CHECK(model.printsInStabilizer == 0 && model.eventsInStabilizer == 0);
+}
+
+static void test_that_a_probe_with_a_nan_height_is_refused_as_too_low(void)
+{
+  probeReady(NAN);
+  CHECK(modelParamWrite("flipflap", "probeEnable", 1));
+  modelRunMs(100);
+  CHECK(flipflapAppLastRefusal() == FLIPFLAP_REFUSED_TOO_LOW);
+  CHECK(modelParamRead("flipflap", "probeEnable") == 0.0);
+  CHECK(model.probeEvents == 0 && !modelMotorsOff());
+}
+
+static void test_that_a_go_during_the_probes_cut_is_refused_and_the_cut_ends_on_time(void)
+{
+  probeReady(1.0f);
+  CHECK(modelParamWrite("flipflap", "probeMs", 40));
+  CHECK(modelParamWrite("flipflap", "probeEnable", 1));
+  while (!modelMotorsOff() && model.nowMs < 5000u) {
+    modelRunMs(1);
+  }
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(11);
+  CHECK(flipflapAppLastRefusal() == FLIPFLAP_REFUSED_PREVIOUS);
+  CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+  modelRunMs(30);
+  CHECK(!modelMotorsOff());
+  CHECK(phase() == FF_PHASE_IDLE);
+}
+
 #define TEST(fn) { #fn, fn }
 static const testCase_t tests[] = {
   TEST(test_that_an_out_of_range_param_is_refused_and_the_last_valid_value_stays),
@@ -1199,6 +1255,9 @@ static const testCase_t tests[] = {
   TEST(test_that_motor_power_set_overrides_even_the_supervisors_stop),
   TEST(test_that_a_maneuver_across_the_step_counter_wrap_runs_on),
   TEST(test_that_the_tracked_pitch_follows_real_time_at_950_and_1050_hz_imu_rates),
+  TEST(test_that_a_probe_clears_its_enable_and_cuts_every_motor_for_probe_ms),
+  TEST(test_that_a_probe_with_a_nan_height_is_refused_as_too_low),
+  TEST(test_that_a_go_during_the_probes_cut_is_refused_and_the_cut_ends_on_time),
 };
 
 static const char *paramTypeName(uint8_t type)
