@@ -114,6 +114,8 @@ FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("stateEstimate.roll", "FLOAT", "deg", "estimator roll"),
     Var("stateEstimate.pitch", "FLOAT", "deg", "estimator pitch (nose up positive)"),
     Var("stateEstimate.yaw", "FLOAT", "deg", "estimator yaw"),
+    Var("stateEstimate.z", "FLOAT", "m", "estimator height (a height only with a flow, z-ranger, lighthouse or loco deck)"),
+    Var("stateEstimate.vz", "FLOAT", "m/s", "estimator vertical velocity"),
     Var("motor.m1", "UINT16", "", "motor 1 (front right) PWM ratio 0..65535"),
     Var("motor.m2", "UINT16", "", "motor 2 (rear right) PWM ratio 0..65535"),
     Var("motor.m3", "UINT16", "", "motor 3 (rear left) PWM ratio 0..65535"),

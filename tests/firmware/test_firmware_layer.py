@@ -191,10 +191,10 @@ def test_that_no_file_of_ours_carries_the_firmwares_banner() -> None:
             assert not any(mark in text for mark in BANNER_MARKS), path
 
 
-def usd_config_lines() -> list[str]:
+def usd_config_lines(name: str = "config.txt") -> list[str]:
     """config.txt as the deck reads it: comments and whitespace dropped, empty lines skipped."""
     out = []
-    for raw in (APP_DIR / "config.txt").read_text().splitlines():
+    for raw in (APP_DIR / name).read_text().splitlines():
         line = "".join(raw.split("#", 1)[0].split())
         if line:
             out.append(line)
@@ -228,6 +228,20 @@ def test_that_the_usd_config_logs_known_variables_at_1_khz_and_the_phase_event()
     assert {v.name for v in names.APP_LOGS} <= set(fixed)
     text = (APP_DIR / "config.txt").read_text()
     assert re.search(r"^on:fixedFrequency\n1000\b", text, flags=re.M)
+
+
+def test_that_the_probe_config_logs_what_calibrate_reads_every_stabilizer_sample_and_the_probe_event() -> None:
+    lines = usd_config_lines("probe-config.txt")
+    assert lines[0] == "1" and int(lines[1]) > 0 and lines[3] == "1"
+    assert all(len(line) < 31 for line in lines)
+    assert lines[4:7] == ["on:fixedFrequency", "1000", "1"]  # 1 kHz, synchronous with the stabilizer
+    fixed = lines[7:lines.index("on:flipflapProbe")]
+    known = {v.name for v in names.FIRMWARE_LOGS}
+    assert set(fixed) <= known and len(fixed) <= 20
+    # calibrate's probe path: the cut from motor.m1..m4 (names.COMMAND_SIGNALS), the decay from acc.z
+    assert {"acc.z", "motor.m1", "motor.m2", "motor.m3", "motor.m4", "stateEstimate.z"} <= set(fixed)
+    assert names.COMMAND_SIGNALS[0] in fixed and names.ACC_Z_SIGNALS[0] in fixed
+    assert "EVENTTRIGGER(flipflapProbe, uint8, ms, uint32, cutUs)" in (SRC_DIR / "flipflap_app.c").read_text()
 
 
 def kconfig(path: Path) -> dict[str, str]:
