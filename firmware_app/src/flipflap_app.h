@@ -59,11 +59,16 @@
  * Level attitude setpoint fed before the START [ms]. The stock PID resets its
  * attitude and rate integrators when the setpoint's modes change
  * (controller_pid.c:66-83); from a high-level, flow-deck or lighthouse hover
- * (position modes) that change happens here, level in hover, and the rate
- * integrators rebuild the trim before the approach. 300 ms is 150 periods of
- * the 500 Hz attitude loop; it is a choice, not a measured settling time.
+ * (position modes) that change happens here, level in hover, and the
+ * integrators rebuild the pitch trim before the approach. The firmware's
+ * default gains rebuild it with a time constant near the rate loop's
+ * Kp/Ki = 0.5 s (tests/firmware/test_prefeed_trim.py): after 300 ms the
+ * approach still showed 0.42 deg of the trim's error per 1000 units of trim
+ * (a reset at START: 0.39), after 1 s 0.08 (spin-up 50 ms; 0.29 against 0.97
+ * at 180 ms). The cost: 1 s of attitude-mode hover at the measured hover
+ * thrust, a height drift of g t^2 / 2 x the thrust's error (0.1 m at 2 %).
  */
-#define FLIPFLAP_APP_PREFEED_MS 300u
+#define FLIPFLAP_APP_PREFEED_MS 1000u
 /*
  * The motor-cut probe runs only this high [mm]: in a cut of at most 40 ms the vehicle gains at most
  * g T = 0.39 m/s of sink and loses as much again while the rotors spin back up (the deficit of any

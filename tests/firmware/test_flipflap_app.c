@@ -607,6 +607,11 @@ static void tickForeverInApproach(void)
   static bool taken;
   ffConfig_t config;
   taken = taken || flipflapHandoffTake(flipflapHandoffShared(), &config) == FLIPFLAP_REQUEST_START;
+  /* The motors spin (a controller flying the approach), so the supervisor's own landed -> reset
+   * (5 s without thrust) does not end the maneuver before the app's timeout. */
+  for (int i = 0; i < 4 && flipflapAppState() != FLIPFLAP_APP_ENDING; i++) {
+    model.motors[i] = (uint16_t)model.hoverThrust;
+  }
   if (model.step % 10u == 0u) {
     beat = (uint16_t)((beat + 1u) % FLIPFLAP_BEAT_WRAP);
     const flipflapStatus_t status = { .phase = FF_PHASE_APPROACH, .active = taken, .beat = beat };
@@ -907,7 +912,7 @@ static void test_that_a_controller_reinit_during_the_flap_ends_the_maneuver_with
 static void test_that_a_maneuver_across_the_step_counter_wrap_runs_on(void)
 {
   boot();
-  model.step = UINT32_MAX - 300u;
+  model.step = UINT32_MAX - 300u - FLIPFLAP_APP_PREFEED_MS - 30u;  /* wraps 300 ms into the approach */
   startManeuver();
   modelRunMs(600);
   CHECK(model.step < 1000u); /* wrapped */

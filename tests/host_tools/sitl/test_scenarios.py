@@ -12,6 +12,7 @@ drove the motors for 60 ms; a free fall in the flip never ended it; a long flip 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,9 @@ from host_tools.cbuild import CompilerMissingError
 
 ROOT = Path(__file__).resolve().parents[3]
 SCENARIOS = ROOT / "firmware_app" / "scenarios"
+# The level pre-feed before the approach (flipflap_app.h); the scenarios' events after go count from it.
+PREFEED_S = int(re.search(r"#define FLIPFLAP_APP_PREFEED_MS (\d+)u",
+                          (ROOT / "firmware_app" / "src" / "flipflap_app.h").read_text())[1]) / 1000
 
 
 def sitl(name: str) -> dict[str, Any]:
@@ -45,7 +49,7 @@ def test_that_the_output_has_exactly_the_issues_keys_and_a_motor_row_every_10_ms
     assert all(set(p) == {"t_s", "phase"} and p["phase"] in names.PHASES for p in out["phases"])
     assert set(out["end"]) == {"t_s", "phase", "reason"}
     times = [row[0] for row in out["motors"]]
-    assert len(times) == 401 and times[0] == 0.0 and times[-1] == pytest.approx(4.0)
+    assert len(times) == 471 and times[0] == 0.0 and times[-1] == pytest.approx(4.7)
     assert all(len(row) == 5 and all(0 <= m <= 65535 for m in row[1:]) for row in out["motors"])
 
 
@@ -82,7 +86,7 @@ def test_that_a_missed_wall_ends_level_and_powered_for_a_second_then_the_planner
     out = sitl("missed_wall.json")
     assert out["end"]["reason"] == "missed_wall"
     t_end = out["end"]["t_s"]
-    assert t_end <= 0.3 + 1.5 + 0.05  # the pre-feed, then at most the 1.5 s default approach
+    assert t_end <= PREFEED_S + 1.5 + 0.05  # the pre-feed, then at most the 1.5 s default approach
     held = [row for row in out["motors"] if t_end < row[0] <= t_end + 1.0]
     assert held and all(min(row[1:]) > 40000 for row in held)  # hover thrust, never motors off in the air
     assert any("landing with the high-level planner" in line for line in out["console"])
@@ -92,19 +96,19 @@ def test_that_a_missed_wall_ends_level_and_powered_for_a_second_then_the_planner
 def test_that_a_command_in_the_approach_takes_effect_without_a_motor_drop(name: str, reason: str) -> None:
     out = sitl(name)
     assert out["end"]["reason"] == reason
-    after = [row for row in out["motors"] if 0.55 <= row[0] <= 1.2]
+    after = [row for row in out["motors"] if PREFEED_S + 0.25 <= row[0] <= PREFEED_S + 0.9]
     assert all(min(row[1:]) > 40000 for row in after)
 
 
 def test_that_a_land_past_the_approach_stops_with_motors_off_and_is_dropped() -> None:
     out = sitl("land_in_flip.json")
     assert out["end"]["reason"] == "highlevel" and out["end"]["phase"] == "abort"
-    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 1.01)
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= PREFEED_S + 0.71)
 
 
 def test_that_a_controller_switched_in_the_flip_flies_nothing() -> None:
     out = sitl("controller_switch_in_flip.json")
-    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 0.92)
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= PREFEED_S + 0.62)
 
 
 def test_that_letting_go_of_the_wall_ends_as_free_fall() -> None:
@@ -115,15 +119,16 @@ def test_that_letting_go_of_the_wall_ends_as_free_fall() -> None:
 def test_that_the_supervisors_own_landed_and_reset_end_a_long_flip_with_the_real_reason() -> None:
     out = sitl("long_flip.json")
     assert out["end"]["reason"] == "supervisor"
-    # motors off from 0.91 s: Flying -> Landed after 2 s, Landed -> Reset after 3 s more (supervisor.c)
-    assert 0.9 + 2.0 + 3.0 <= out["end"]["t_s"] <= 0.9 + 2.0 + 3.0 + 0.1
+    # motors off from the impact: Flying -> Landed after 2 s, Landed -> Reset after 3 s more (supervisor.c)
+    impact_s = PREFEED_S + 0.6
+    assert impact_s + 2.0 + 3.0 <= out["end"]["t_s"] <= impact_s + 2.0 + 3.0 + 0.1
 
 
 def test_that_the_pid_mode_change_happens_in_the_level_prefeed_not_at_the_start() -> None:
     out = sitl("perch.json")
     start = next(p["t_s"] for p in out["phases"] if p["phase"] == "approach")
-    # position-mode hover -> level attitude at go: the one reset, 0.3 s before the approach
-    assert out["pid_resets"] >= 1 and out["pid_reset_t_s"] <= start - 0.29
+    # position-mode hover -> level attitude at go: the one reset, the pre-feed before the approach
+    assert out["pid_resets"] >= 1 and out["pid_reset_t_s"] <= start - PREFEED_S + 0.01
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
