@@ -257,6 +257,16 @@ bool flipflapParamsTakeBenchChanged(void)
   return atomic_exchange(&benchChanged, false);
 }
 
+/* A switch back to 0 through the param system, so a connected client sees it; directly before the look-up. */
+static void flipflapParamsClear(paramVarId_t id, uint8_t *value)
+{
+  if (PARAM_VARID_IS_VALID(id)) {
+    paramSetInt(id, 0);
+  } else {
+    *value = 0;
+  }
+}
+
 uint8_t flipflapParamsProbeEnable(void)
 {
   return *(volatile const uint8_t *)&probeEnable;
@@ -264,11 +274,7 @@ uint8_t flipflapParamsProbeEnable(void)
 
 void flipflapParamsProbeReset(void)
 {
-  if (PARAM_VARID_IS_VALID(probeEnableId)) {
-    paramSetInt(probeEnableId, 0);
-  } else {
-    probeEnable = 0;
-  }
+  flipflapParamsClear(probeEnableId, &probeEnable);
 }
 
 uint8_t flipflapParamsProbeMs(void)
@@ -283,11 +289,7 @@ uint8_t flipflapParamsGo(void)
 
 void flipflapParamsGoReset(void)
 {
-  if (PARAM_VARID_IS_VALID(goId)) {
-    paramSetInt(goId, 0);
-  } else {
-    go = 0;
-  }
+  flipflapParamsClear(goId, &go);
 }
 
 /**

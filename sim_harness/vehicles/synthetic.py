@@ -71,7 +71,7 @@ def hover_command(p: VehicleProfile) -> float:
     return command_for_thrust(p.motors, w / 4.0, "raw", p.battery.voltage_loaded_V)
 
 
-def _motors(p: VehicleProfile, cmd_hi: np.ndarray, tau_up_s: float, tau_down_s: float) -> np.ndarray:
+def motor_forces_N(p: VehicleProfile, cmd_hi: np.ndarray, tau_up_s: float, tau_down_s: float) -> np.ndarray:
     """Per-motor thrust [N] at HI_HZ: the static map at each command, lagged up and down apart."""
     f_cmd = np.array([motor_thrust_N(p.motors, c, "raw", p.battery.voltage_loaded_V) for c in cmd_hi])
     k_up, k_dn = 1.0 - math.exp(-1.0 / (HI_HZ * tau_up_s)), 1.0 - math.exp(-1.0 / (HI_HZ * tau_down_s))
@@ -97,7 +97,7 @@ def hover_steps_log(p: VehicleProfile, tau_s: float, duration_s: float = 20.0, s
         nxt = edge + rng.uniform(0.2, 0.6)
         cmd[(t >= edge) & (t < nxt)] = u_h + step_cmd * rng.choice([-1.0, 0.0, 1.0])
         edge = nxt
-    f = _motors(p, cmd, tau_s, tau_s)
+    f = motor_forces_N(p, cmd, tau_s, tau_s)
     az = 4.0 * f / (p.airframe.mass_kg * G_MPS2)
     acc = np.column_stack([np.zeros_like(az), np.zeros_like(az), az])
     a, _ = sense(p, acc, np.zeros_like(acc), rng)
@@ -117,7 +117,7 @@ def probe_log(p: VehicleProfile, tau_down_s: float, tau_up_s: float, cut_s: floa
     t = np.arange(0.0, duration_s, 1.0 / HI_HZ)
     cmd = np.full(t.size, hover_command(p))
     cmd[(t >= t_cut_s) & (t < t_cut_s + cut_s)] = 0.0
-    f = _motors(p, cmd, tau_up_s, tau_down_s)
+    f = motor_forces_N(p, cmd, tau_up_s, tau_down_s)
     az = 4.0 * f / (p.airframe.mass_kg * G_MPS2)
     acc = np.column_stack([np.zeros_like(az), np.zeros_like(az), az])
     a, g = sense(p, acc, np.zeros_like(acc), rng)

@@ -6,7 +6,6 @@ every start condition that refuses a go; and `flipflap calibrate` reads its cut 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -103,17 +102,6 @@ def test_that_a_probe_asked_for_during_a_maneuver_is_refused_not_kept_for_its_en
     assert probe_lines(out) == ["FLIPFLAP: probe refused: the previous maneuver has not been handed back yet"]
 
 
-def lagged(cmd: np.ndarray, dt_s: float, tau_up_s: float, tau_down_s: float) -> np.ndarray:
-    """A motor's command through a first-order lag, spin-up and spin-down apart (the profile's motors)."""
-    k_up, k_dn = 1.0 - math.exp(-dt_s / tau_up_s), 1.0 - math.exp(-dt_s / tau_down_s)
-    out = np.empty_like(cmd)
-    x = float(cmd[0])
-    for i, target in enumerate(cmd):
-        x += (k_up if target > x else k_dn) * (float(target) - x)
-        out[i] = x
-    return out
-
-
 @pytest.mark.parametrize("tau_down_s", [0.03, 0.05, 0.12])
 def test_that_calibrate_finds_the_sitl_probes_cut_and_recovers_a_known_spin_down(tau_down_s: float) -> None:
     """The sitl has no airframe, so the specific force comes from the synthetic physics of the calibration
@@ -124,7 +112,6 @@ def test_that_calibrate_finds_the_sitl_probes_cut_and_recovers_a_known_spin_down
     from sim_harness.plants.airframe import G_MPS2
     from sim_harness.vehicles import synthetic
     from sim_harness.vehicles.profile import load_vehicle
-    from sim_harness.vehicles.thrust import motor_thrust_N
 
     obj = scenario_file("probe.json")
     obj["params"]["flipflap.probeMs"] = 40
@@ -135,8 +122,7 @@ def test_that_calibrate_finds_the_sitl_probes_cut_and_recovers_a_known_spin_down
     hi = synthetic.HI_HZ
     t = np.arange(0.0, t_1k[-1], 1.0 / hi)
     cmd = cmd_1k[np.searchsorted(t_1k, t, side="right") - 1]  # the motors hold each 1 kHz command
-    f_cmd = np.array([motor_thrust_N(p.motors, c, "raw", p.battery.voltage_loaded_V) for c in cmd])
-    az = 4.0 * lagged(f_cmd, 1.0 / hi, p.motors.tau_up_s, tau_down_s) / (p.airframe.mass_kg * G_MPS2)
+    az = 4.0 * synthetic.motor_forces_N(p, cmd, p.motors.tau_up_s, tau_down_s) / (p.airframe.mass_kg * G_MPS2)
     az = az / az[0]  # the sitl's hover command holds 1 g by construction of the scenario, whatever the map
     acc = np.column_stack([np.zeros_like(az), np.zeros_like(az), az])
     a, g = synthetic.sense(p, acc, np.zeros_like(acc), np.random.default_rng(1))
