@@ -19,6 +19,13 @@
  *  - anything else (perched, abort, stop, free fall, timeouts): the null
  *    setpoint (motors off) until the supervisor has seen the motors stop.
  * Then it restores the tumble check and sets go back to 0.
+ *
+ * On flipflap.probeEnable (and no go) it flies the motor-cut probe instead:
+ * refused under go's start conditions and unless a deck measures the height,
+ * the height is at least FLIPFLAP_PROBE_MIN_HEIGHT_MM and the vehicle has
+ * hovered still for FLIPFLAP_PROBE_STILL_MS; then the controller holds every
+ * motor off for flipflap.probeMs samples under the running PID
+ * (docs/vehicles.md). probeEnable clears itself whatever the outcome.
  */
 #ifndef FLIPFLAP_APP_H
 #define FLIPFLAP_APP_H
