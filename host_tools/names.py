@@ -95,7 +95,7 @@ APP_TASK_LOGS: tuple[Var, ...] = (
 # Why the app refused a go (flipflapApp.refused indexes it; flipflap_app.h flipflapRefused_t).
 APP_REFUSALS: tuple[str, ...] = (
     "none", "params", "platform", "controller", "not_flying", "client_streaming", "motor_power_set",
-    "previous", "firmware",
+    "previous", "firmware", "probe_ms", "no_height", "too_low", "not_hover",
 )
 
 # Why a maneuver ended (flipflapApp.end indexes it; flipflap_app.h flipflapEnd_t).
@@ -121,6 +121,8 @@ FIRMWARE_LOGS: tuple[Var, ...] = (
     Var("stateEstimate.y", "FLOAT", "m", "estimator position y (world)"),
     Var("stateEstimate.vx", "FLOAT", "m/s", "estimator velocity x (world)"),
     Var("stateEstimate.vy", "FLOAT", "m/s", "estimator velocity y (world)"),
+    Var("stateEstimate.z", "FLOAT", "m", "estimator height (a height only with a flow, z-ranger, lighthouse or loco deck)"),
+    Var("stateEstimate.vz", "FLOAT", "m/s", "estimator vertical velocity"),
     Var("motor.m1", "UINT16", "", "motor 1 (front right) PWM ratio 0..65535"),
     Var("motor.m2", "UINT16", "", "motor 2 (rear right) PWM ratio 0..65535"),
     Var("motor.m3", "UINT16", "", "motor 3 (rear left) PWM ratio 0..65535"),
@@ -207,6 +209,12 @@ APP_PARAMS: tuple[Param, ...] = (
 
 # The app's bench switch: never a trial's tunable (host tools leave it alone; a user sets it by hand).
 APP_BENCH_PARAM = Param("flipflap.bench", "UINT8", "", "", "1: propellers-off bench mode, go accepted on the ground")
+
+# The motor-cut probe's switch and length (docs/vehicles.md): set by hand, never a trial's tunable.
+APP_PROBE_PARAMS: tuple[Param, ...] = (
+    Param("flipflap.probeEnable", "UINT8", "", "", "1: fly the motor-cut probe once in hover"),
+    Param("flipflap.probeMs", "UINT8", "ms", "", "motor-cut probe length, 5..40 ms"),
+)
 
 # The firmware's tumble check: the app (not the host) turns it off for a
 # maneuver and restores it after; the host only records its value.

@@ -19,6 +19,13 @@
  *  - anything else (perched, abort, stop, free fall, timeouts): the null
  *    setpoint (motors off) until the supervisor has seen the motors stop.
  * Then it restores the tumble check and sets go back to 0.
+ *
+ * On flipflap.probeEnable (and no go) it flies the motor-cut probe instead:
+ * refused under go's start conditions and unless a deck measures the height,
+ * the height is at least FLIPFLAP_PROBE_MIN_HEIGHT_MM and the vehicle has
+ * hovered still for FLIPFLAP_PROBE_STILL_MS; then the controller holds every
+ * motor off for flipflap.probeMs samples under the running PID
+ * (docs/vehicles.md). probeEnable clears itself whatever the outcome.
  */
 #ifndef FLIPFLAP_APP_H
 #define FLIPFLAP_APP_H
@@ -59,11 +66,26 @@
  * Level attitude setpoint fed before the START [ms]. The stock PID resets its
  * attitude and rate integrators when the setpoint's modes change
  * (controller_pid.c:66-83); from a high-level, flow-deck or lighthouse hover
- * (position modes) that change happens here, level in hover, and the rate
- * integrators rebuild the trim before the approach. 300 ms is 150 periods of
- * the 500 Hz attitude loop; it is a choice, not a measured settling time.
+ * (position modes) that change happens here, level in hover, and the
+ * integrators rebuild the pitch trim before the approach. The firmware's
+ * default gains rebuild it with a time constant near the rate loop's
+ * Kp/Ki = 0.5 s (tests/firmware/test_prefeed_trim.py): after 300 ms the
+ * approach still showed 0.42 deg of the trim's error per 1000 units of trim
+ * (a reset at START: 0.39), after 1 s 0.08 (spin-up 50 ms; 0.29 against 0.97
+ * at 180 ms). The cost: 1 s of attitude-mode hover at the measured hover
+ * thrust, a height drift of g t^2 / 2 x the thrust's error (0.1 m at 2 %).
  */
-#define FLIPFLAP_APP_PREFEED_MS 300u
+#define FLIPFLAP_APP_PREFEED_MS 1000u
+/*
+ * The motor-cut probe runs only this high [mm]: in a cut of at most 40 ms the vehicle gains at most
+ * g T = 0.39 m/s of sink and loses as much again while the rotors spin back up (the deficit of any
+ * symmetric lag integrates to g T), a drop of g T^2 / 2 + g T tau_up = 8 mm + 20 mm at a 50 ms lag,
+ * 0.08 m at the bracket's 180 ms; 0.5 m leaves the altitude loop several times that to stop it.
+ */
+#define FLIPFLAP_PROBE_MIN_HEIGHT_MM 500
+/* ... and only after this long level (|roll|, |pitch| < 5 deg) and still (|vz| < 0.2 m/s) [ms]. */
+#define FLIPFLAP_PROBE_STILL_MS 1000u
+
 /** A missed wall is flown level at hover thrust for this long before the hand-back [ms]. */
 #define FLIPFLAP_APP_LEVEL_HOLD_MS 1000u
 
@@ -102,7 +124,11 @@ typedef enum {
   FLIPFLAP_REFUSED_MOTOR_POWER = 6,  /* motorPowerSet.enable overrides the motors */
   FLIPFLAP_REFUSED_PREVIOUS = 7,     /* the previous maneuver has not been handed back */
   FLIPFLAP_REFUSED_FIRMWARE = 8,     /* a firmware param the app needs was not found */
-  FLIPFLAP_REFUSED_COUNT = 9,
+  FLIPFLAP_REFUSED_PROBE_MS = 9,     /* probe: flipflap.probeMs outside 5..40 ms */
+  FLIPFLAP_REFUSED_NO_HEIGHT = 10,   /* probe: no deck measures the height (stateEstimate.z is the barometer's) */
+  FLIPFLAP_REFUSED_TOO_LOW = 11,     /* probe: stateEstimate.z below FLIPFLAP_PROBE_MIN_HEIGHT_MM */
+  FLIPFLAP_REFUSED_NOT_HOVER = 12,   /* probe: not level and still for FLIPFLAP_PROBE_STILL_MS */
+  FLIPFLAP_REFUSED_COUNT = 13,
 } flipflapRefused_t;
 
 /** Look up param ids (once) and reset the maneuver state. */

@@ -607,6 +607,11 @@ static void tickForeverInApproach(void)
   static bool taken;
   ffConfig_t config;
   taken = taken || flipflapHandoffTake(flipflapHandoffShared(), &config) == FLIPFLAP_REQUEST_START;
+  /* The motors spin (a controller flying the approach), so the supervisor's own landed -> reset
+   * (5 s without thrust) does not end the maneuver before the app's timeout. */
+  for (int i = 0; i < 4 && flipflapAppState() != FLIPFLAP_APP_ENDING; i++) {
+    model.motors[i] = (uint16_t)model.hoverThrust;
+  }
   if (model.step % 10u == 0u) {
     beat = (uint16_t)((beat + 1u) % FLIPFLAP_BEAT_WRAP);
     const flipflapStatus_t status = { .phase = FF_PHASE_APPROACH, .active = taken, .beat = beat };
@@ -907,7 +912,7 @@ static void test_that_a_controller_reinit_during_the_flap_ends_the_maneuver_with
 static void test_that_a_maneuver_across_the_step_counter_wrap_runs_on(void)
 {
   boot();
-  model.step = UINT32_MAX - 300u;
+  model.step = UINT32_MAX - 300u - FLIPFLAP_APP_PREFEED_MS - 30u;  /* wraps 300 ms into the approach */
   startManeuver();
   modelRunMs(600);
   CHECK(model.step < 1000u); /* wrapped */
@@ -1178,6 +1183,62 @@ static void test_that_a_hit_between_core_ticks_stops_the_motors_on_its_own_step(
   CHECK(phase() == FF_PHASE_IMPACT);
 }
 
+/* ---------------------------------------------------------------- motor-cut probe */
+
+/* Flying level and still over a flow deck at z_m, for long enough to probe. */
+static void probeReady(float z_m)
+{
+  boot();
+  model.deckFlow2 = 1u;
+  model.state.position.z = z_m;
+  model.state.velocity.z = 0.0f;
+  modelRunMs(FLIPFLAP_PROBE_STILL_MS + 100u);
+}
+
+static void test_that_a_probe_clears_its_enable_and_cuts_every_motor_for_probe_ms(void)
+{
+  probeReady(1.0f);
+  CHECK(modelParamWrite("flipflap", "probeMs", 20));
+  CHECK(modelParamWrite("flipflap", "probeEnable", 1));
+  uint32_t off = 0u;
+  for (int i = 0; i < 100; i++) {
+    modelRunMs(1);
+    off += modelMotorsOff() ? 1u : 0u;
+  }
+  CHECK(off == 20u);
+  CHECK(modelParamRead("flipflap", "probeEnable") == 0.0);
+  CHECK(flipflapAppLastRefusal() == FLIPFLAP_REFUSED_NONE);
+  CHECK(model.probeEvents == 1);
+  CHECK(model.printsInStabilizer == 0 && model.eventsInStabilizer == 0);
+}
+
+static void test_that_a_probe_with_a_nan_height_is_refused_as_too_low(void)
+{
+  probeReady(NAN);
+  CHECK(modelParamWrite("flipflap", "probeEnable", 1));
+  modelRunMs(100);
+  CHECK(flipflapAppLastRefusal() == FLIPFLAP_REFUSED_TOO_LOW);
+  CHECK(modelParamRead("flipflap", "probeEnable") == 0.0);
+  CHECK(model.probeEvents == 0 && !modelMotorsOff());
+}
+
+static void test_that_a_go_during_the_probes_cut_is_refused_and_the_cut_ends_on_time(void)
+{
+  probeReady(1.0f);
+  CHECK(modelParamWrite("flipflap", "probeMs", 40));
+  CHECK(modelParamWrite("flipflap", "probeEnable", 1));
+  while (!modelMotorsOff() && model.nowMs < 5000u) {
+    modelRunMs(1);
+  }
+  CHECK(modelParamWrite("flipflap", "go", 1));
+  modelRunMs(11);
+  CHECK(flipflapAppLastRefusal() == FLIPFLAP_REFUSED_PREVIOUS);
+  CHECK(flipflapAppState() == FLIPFLAP_APP_IDLE);
+  modelRunMs(30);
+  CHECK(!modelMotorsOff());
+  CHECK(phase() == FF_PHASE_IDLE);
+}
+
 #define TEST(fn) { #fn, fn }
 static const testCase_t tests[] = {
   TEST(test_that_a_hit_between_core_ticks_stops_the_motors_on_its_own_step),
@@ -1228,6 +1289,9 @@ static const testCase_t tests[] = {
   TEST(test_that_motor_power_set_overrides_even_the_supervisors_stop),
   TEST(test_that_a_maneuver_across_the_step_counter_wrap_runs_on),
   TEST(test_that_the_tracked_pitch_follows_real_time_at_950_and_1050_hz_imu_rates),
+  TEST(test_that_a_probe_clears_its_enable_and_cuts_every_motor_for_probe_ms),
+  TEST(test_that_a_probe_with_a_nan_height_is_refused_as_too_low),
+  TEST(test_that_a_go_during_the_probes_cut_is_refused_and_the_cut_ends_on_time),
 };
 
 static const char *paramTypeName(uint8_t type)
