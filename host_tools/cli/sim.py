@@ -36,8 +36,7 @@ from host_tools.plots import animation
 from host_tools.plots import flight as plots
 from host_tools.plots.poses import pose_strip
 from host_tools.plots.track import track_from_log
-from host_tools.thrust import foerster_thrust_N
-from sim_harness.plants.approach import paper_approach, predict
+from sim_harness.plants.approach import paper_approach, predict, thrust_total_N
 from sim_harness.sensors.motors import resolve_thrust_map
 from sim_harness.trial.config import TrialConfig
 from sim_harness.vehicles.apply import trial_overrides
@@ -134,7 +133,8 @@ def build_configs(args: argparse.Namespace):
 
 def _build_configs(args: argparse.Namespace):
     # Deferred: the binding compiles the core at first import; `sim -h` needs no compiler.
-    from sim_harness.core.binding import CoreParams, config_from_params
+    from sim_harness.core.binding import config_from_params
+    from sim_harness.trial.config import wall_core
 
     core_kw = {}
     for name, field in (("kp", "kp"), ("kd", "kd"), ("pd_full_scale", "pdFullScale_N")):
@@ -150,14 +150,14 @@ def _build_configs(args: argparse.Namespace):
         v0 = planned.normal_speed_mps
     elif args.distance is not None:
         raise UsageError("--distance belongs to --approach paper")
-    core = CoreParams(**core_kw)
+    core = replace(wall_core(args.wall), **core_kw)
     config_from_params(core)  # one line naming a bad gain, before anything runs
     vehicle = vehicle_overrides(args.vehicle, core.approachThrust_N, args.thrust_map)
     configs = []
     for s in _strategies(args.strategy):
         cfg = TrialConfig(
             model=args.model, strategy=s, v0_mps=v0, wall_alpha_deg=args.wall, core=replace(core, strategy=s),
-            seed=args.seed, impact_pitch_deg=args.pitch if args.pitch is not None else core.approachPitch_deg,
+            seed=args.seed, impact_pitch_deg=core.approachPitch_deg,
             adhesion_N=args.adhesion, foot_mu=args.foot_mu, duration_s=args.duration,
             contact_law=args.contact_law, thrust_map=args.thrust_map, tie=args.tie,
             body_contact=args.body_contact, magnet_peel=args.magnet_peel, magnet_falloff_m=args.magnet_falloff,
@@ -184,7 +184,7 @@ def paper_approach_settings(args: argparse.Namespace) -> SimpleNamespace:
     if not pr.reached:
         raise UsageError(f"--approach paper: from {s.distance_m:g} m the vehicle does not reach the wall "
                          "(see flipflap plan)")
-    out = SimpleNamespace(pitch_deg=s.pitch_deg, thrust_total_N=4.0 * float(foerster_thrust_N(s.thrust_cmd)),
+    out = SimpleNamespace(pitch_deg=s.pitch_deg, thrust_total_N=thrust_total_N(s.thrust_cmd),
                           normal_speed_mps=pr.normal_speed_mps)
     if not args.json:
         print(f"approach (paper, Fig. 8): pitch {s.pitch_deg:g} deg, thrust {s.thrust_cmd:.0f}, distance "

@@ -99,6 +99,12 @@ def paper_approach(wall_alpha_deg: float) -> ApproachSettings | None:
     return None
 
 
+def thrust_total_N(thrust_cmd: float) -> float:
+    """The four rotors' thrust [N] of a raw command by Foerster's map, the force the app asks for
+    (its adapter inverts the same map, so the command flies as the paper's)."""
+    return 4.0 * float(foerster_thrust_N(thrust_cmd))
+
+
 #: The paper's highest flip-and-flap perch speeds with those settings (Sec. IV.D, Fig. 8) [m/s].
 PAPER_MAX_PERCH_SPEED_MPS = {0.0: 3.4, -30.0: 2.8}
 

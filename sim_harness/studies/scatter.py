@@ -145,7 +145,7 @@ class Scatter:
 class Nominal:
     """The trial model's nominal values the scatter is applied to."""
 
-    impact_pitch_deg: float
+    impact_pitch_deg: float | None  # None: each wall's (trial.config.wall_core: the paper's approach)
     adhesion_N: float
     motor_tau_up_s: float
     motor_tau_down_s: float
@@ -158,10 +158,16 @@ class Nominal:
         the vehicle's (cf20's is TrialConfig's)."""
         defaults = {f.name: f.default for f in dataclasses.fields(TrialConfig)}
         return cls(
-            impact_pitch_deg=float(defaults["impact_pitch_deg"]),
+            impact_pitch_deg=defaults["impact_pitch_deg"],
             adhesion_N=float(defaults["adhesion_N"]),
             motor_tau_up_s=float(load_vehicle(vehicle).motors.tau_up_s),
             motor_tau_down_s=float(load_vehicle(vehicle).motors.tau_down_s),
             duration_s=float(defaults["duration_s"]),
             vehicle=vehicle,
         )
+
+    def pitch_deg(self, wall_alpha_deg: float) -> float:
+        """The nominal impact pitch at this wall [deg]."""
+        if self.impact_pitch_deg is not None:
+            return self.impact_pitch_deg
+        return TrialConfig(wall_alpha_deg=wall_alpha_deg).approach_pitch_deg()

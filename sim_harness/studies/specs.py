@@ -17,7 +17,7 @@ from host_tools.errors import UsageError
 from host_tools.names import OUTCOMES
 from sim_harness.studies.grid import SweepPoint
 from sim_harness.studies.scatter import Nominal, Scatter
-from sim_harness.trial.config import MODELS, TrialConfig
+from sim_harness.trial.config import MODELS, TrialConfig, wall_core
 from sim_harness.sensors.motors import resolve_thrust_map
 from sim_harness.trial.run import run_trial
 from sim_harness.vehicles.apply import trial_overrides
@@ -83,7 +83,7 @@ def make_spec(point: SweepPoint, trial_index: int, seed: int, scatter: Scatter,
         trial_index=trial_index,
         seed=sim_seed,
         v0_mps=max(0.05, point.v_nominal_mps + dv),
-        impact_pitch_deg=nominal.impact_pitch_deg + dpitch,
+        impact_pitch_deg=nominal.pitch_deg(point.wall_alpha_deg) + dpitch,
         adhesion_N=nominal.adhesion_N * adhesion,
         motor_tau_up_s=nominal.motor_tau_up_s * tau,
         motor_tau_down_s=nominal.motor_tau_down_s * tau,
@@ -95,22 +95,16 @@ def make_spec(point: SweepPoint, trial_index: int, seed: int, scatter: Scatter,
     )
 
 
-_BASE_CORE: Any = None
-
-
 def trial_config(spec: TrialSpec) -> TrialConfig:
     """The sim_harness.trial.run.TrialConfig of a spec."""
-    global _BASE_CORE
     # Imported here: the binding compiles the core at first import, which the test doubles never need.
-    from sim_harness.core.binding import CoreParams, lib
+    from sim_harness.core.binding import lib
 
-    if _BASE_CORE is None:
-        _BASE_CORE = CoreParams()
     p = spec.point
     changes: dict[str, Any] = {"strategy": p.strategy, "kp": p.kp, "kd": p.kd}
     if p.impact_acc_g is not None:
         changes["impactAcc_g"] = p.impact_acc_g
-    core = dataclasses.replace(_BASE_CORE, **changes)
+    core = dataclasses.replace(wall_core(p.wall_alpha_deg), **changes)
     vehicle = trial_overrides(load_vehicle(spec.vehicle), float(lib.ffAdapterThrustCommandFromN(core.approachThrust_N)),
                               resolve_thrust_map(TrialConfig.thrust_map))
     return TrialConfig(
@@ -141,7 +135,7 @@ def validate_spec(spec: TrialSpec) -> None:
     try:
         cfg = trial_config(spec)
         cfg.validate()
-        config_from_params(cfg.core)
+        config_from_params(cfg.approach_core())
     except UsageError as exc:
         p = spec.point
         raise UsageError(f"point {p.index} ({p.strategy}, wall {p.wall_alpha_deg:g} deg, "

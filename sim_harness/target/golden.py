@@ -572,7 +572,7 @@ def _vector_from_log(name: str, log: Any, cfg: Any) -> Vector:
     cmd = np.zeros(n, dtype=np.uint32)
     cmd[_start_index(log, t_s)] = CMD_START
     strategy = 1 if cfg.strategy == "flip-and-flap" else 0
-    params = tuple(float(strategy) if f == "strategy" else float(getattr(cfg.core, f)) for f in PARAM_FIELDS)
+    params = tuple(float(strategy) if f == "strategy" else float(getattr(cfg.approach_core(), f)) for f in PARAM_FIELDS)
     return si_samples(name, data[:, 0:3], data[:, 3:6], data[:, 6], data[:, 7], cmd, params=params)
 
 

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 from host_tools.errors import UsageError
 from host_tools.names import STRATEGIES
+from sim_harness.plants.approach import paper_approach, thrust_total_N
 from sim_harness.plants.airframe import AIRFRAMES, FOOT_MU_MAX, THIGH_B_RANGE_NS_PER_M, THIGH_K_RANGE_N_PER_M
 from sim_harness.plants.params_paper import TABLE_IV
 from sim_harness.vehicles.profile import DEFAULT_VEHICLE, load_vehicle
@@ -34,11 +35,17 @@ DURATION_RANGE_S = (0.05, 30.0)
 TABLE_IV_THIGHS: tuple[tuple[float, float], ...] = tuple((row[0], row[1]) for row in TABLE_IV)
 
 
-def _default_core() -> "CoreParams":
+def wall_core(wall_alpha_deg: float) -> "CoreParams":
+    """The app's parameters with the approach the paper flew at this wall (Fig. 8, plants.approach.
+    paper_approach: its pitch, and its raw thrust command carried as the force Foerster's map makes
+    of it, which the app's adapter turns back into the command); the core's defaults on another wall."""
     # Deferred: importing the binding compiles the core at first use; a config alone needs no compiler.
     from sim_harness.core.binding import CoreParams
 
-    return CoreParams()
+    s = paper_approach(wall_alpha_deg)
+    if s is None:
+        return CoreParams()
+    return CoreParams(approachPitch_deg=s.pitch_deg, approachThrust_N=thrust_total_N(s.thrust_cmd))
 
 
 @dataclass(frozen=True)
@@ -49,9 +56,12 @@ class TrialConfig:
     strategy: str = "flip-and-flap"  # "flip" | "flip-and-flap"; overrides core.strategy
     v0_mps: float = 2.0  # speed towards the wall (along its normal) at contact; the paper's "normal velocity"
     wall_alpha_deg: float = 0.0  # 0 vertical, < 0 overhanging (the paper's -30), 90 floor, -90 ceiling
-    core: "CoreParams" = field(default_factory=_default_core)
+    # The app's parameters; None: wall_core(wall_alpha_deg), the paper's approach at its walls. Read
+    # them through approach_core(), which puts the strategy and the impact pitch in.
+    core: "CoreParams | None" = None
     seed: int = 0
-    impact_pitch_deg: float = 30.0  # nose-down pitch flown into the wall (Fig. 8: 30 deg); sets core.approachPitch_deg
+    # Nose-down pitch flown into the wall; None: the wall_core's (Fig. 8: 30 deg at 0, 25 deg at -30).
+    impact_pitch_deg: float | None = None
     adhesion_N: float = 1.0  # pull-off capacity of each landing leg's magnet (paper Sec. V: "about 1 N")
     # Coulomb friction coefficient of the held foot on the wall; None: the airframe's (airframe.Contact.foot_mu,
     # inf: no limit, the paper's hypothesis d); math.inf: no limit
@@ -97,6 +107,18 @@ class TrialConfig:
     # airframe, motors and thrust map come in through vehicles.apply.trial_overrides.
     vehicle: str = DEFAULT_VEHICLE
 
+    def approach_pitch_deg(self) -> float:
+        """The nose-down pitch flown into the wall [deg]: impact_pitch_deg, or the wall's default."""
+        if self.impact_pitch_deg is not None:
+            return self.impact_pitch_deg
+        return float(wall_core(self.wall_alpha_deg).approachPitch_deg)
+
+    def approach_core(self) -> "CoreParams":
+        """The core's parameters this trial flies: core (or the wall's) with the strategy and the
+        impact pitch (one knob for the setpoint and the starting attitude)."""
+        base = self.core if self.core is not None else wall_core(self.wall_alpha_deg)
+        return replace(base, strategy=self.strategy, approachPitch_deg=self.approach_pitch_deg())
+
     def validate(self) -> None:
         """Raise UsageError naming the first bad field and its allowed range."""
         if self.model not in MODELS:
@@ -105,7 +127,8 @@ class TrialConfig:
             raise UsageError(f"strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}")
         _check_range("v0_mps", self.v0_mps, *V0_RANGE_MPS, "m/s")
         _check_range("wall_alpha_deg", self.wall_alpha_deg, *ALPHA_RANGE_DEG, "deg")
-        _check_range("impact_pitch_deg", self.impact_pitch_deg, *IMPACT_PITCH_RANGE_DEG, "deg")
+        if self.impact_pitch_deg is not None:
+            _check_range("impact_pitch_deg", self.impact_pitch_deg, *IMPACT_PITCH_RANGE_DEG, "deg")
         _check_range("adhesion_N", self.adhesion_N, 0.0, 100.0, "N")
         if self.foot_mu is not None and self.foot_mu != math.inf:
             ok = isinstance(self.foot_mu, numbers.Real) and not isinstance(self.foot_mu, bool)

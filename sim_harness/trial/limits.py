@@ -10,7 +10,8 @@ not be one interval).
 
     .venv/bin/python -m sim_harness.trial.limits --out out/limits
 
-The defaults fly the app's approach: its approachThrust_N through the thrust map firmware_app/app-config
+The defaults fly the paper's approach at each wall (Fig. 8: 30 deg and 52,000 at 0 deg, 25 deg and
+50,000 at -30 deg; trial.config.wall_core), the force through the thrust map firmware_app/app-config
 builds (raw PWM and Foerster's fit while battery compensation is off).
 """
 
@@ -77,9 +78,15 @@ def max_perch_speed(cfg: TrialConfig, tol_mps: float = 0.02) -> Limit:
     return Limit(round(0.5 * (lo + hi), 3), fails_below, failure, above, n)
 
 
-def four_limits(base: TrialConfig) -> dict[str, Limit]:
-    return {f"{wall:g} deg {strategy}": max_perch_speed(replace(base, wall_alpha_deg=wall, strategy=strategy))
-            for wall, strategy in CASES}
+def four_limits(base: TrialConfig, core_changes: dict | None = None) -> dict[str, Limit]:
+    """The four cases' limits; core_changes on each case's own core (the approach is the wall's)."""
+    out = {}
+    for wall, strategy in CASES:
+        cfg = replace(base, wall_alpha_deg=wall, strategy=strategy)
+        if core_changes:
+            cfg = replace(cfg, core=replace(cfg.approach_core(), **core_changes))
+        out[f"{wall:g} deg {strategy}"] = max_perch_speed(cfg)
+    return out
 
 
 #: Every quantity without a measurement, bracketed from its sources: label -> (the two ends, each a
@@ -128,8 +135,9 @@ def sensitivity(base: TrialConfig, factors: tuple[float, ...] = (0.5, 2.0)) -> d
     out["thigh axial spring (k_k, b_k)"] = {f"Table IV ({k:g} N/m, {b:g} N s/m)": four_limits(
         replace(base, thigh_k_N_per_m=k, thigh_b_Ns_per_m=b)) for k, b in TABLE_IV_THIGHS}
     # The PD output's normalisation, a design choice the paper leaves open (the core's default 2 N).
-    out["flap PD full scale (2 N)"] = {f"x{f:g}": four_limits(
-        replace(base, core=replace(base.core, pdFullScale_N=base.core.pdFullScale_N * f))) for f in factors}
+    full_scale_N = base.approach_core().pdFullScale_N
+    out["flap PD full scale (2 N)"] = {f"x{f:g}": four_limits(base, {"pdFullScale_N": full_scale_N * f})
+                                       for f in factors}
     # Where contact falls in the 100 Hz tick sets the detection delay (nominal: 0.6 ms before a tick,
     # seen 10.6 ms later); a later contact is seen sooner.
     out["contact time within the tick"] = {f"+{1e3 * d:g} ms": four_limits(replace(base, approach_s=base.approach_s + d))
@@ -156,17 +164,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim_harness.trial.limits", description=__doc__.splitlines()[0])
     ap.add_argument("--thrust-map", default="app-config", help="app-config | linear | foerster")
     ap.add_argument("--thrust", type=float, default=None,
-                    help="approach thrust, all four rotors [N] (default: the core's, level flight at 30 deg)")
+                    help="approach thrust, all four rotors [N], on both walls (default: each wall's, Fig. 8)")
     ap.add_argument("--no-sensitivity", action="store_true", help="the four limits only")
     ap.add_argument("--out", type=Path, default=None, help="folder for limits.json")
     args = ap.parse_args(argv)
-    core = CoreParams() if args.thrust is None else CoreParams(approachThrust_N=args.thrust)
+    core = None if args.thrust is None else CoreParams(approachThrust_N=args.thrust)
     base = TrialConfig(thrust_map=args.thrust_map, core=core)
     base.validate()
-    config_from_params(core)  # a bad --thrust is one line before any trial runs
+    config_from_params(base.approach_core())  # a bad --thrust is one line before any trial runs
     if args.out is not None:
         ensure_folder(args.out, f"--out {args.out}")  # before minutes of trials, not after
-    result: dict = {"config": {"thrust_map": base.thrust_map, "approachThrust_N": core.approachThrust_N}}
+    thrusts = {f"{w:g} deg": replace(base, wall_alpha_deg=w).approach_core().approachThrust_N for w in (0.0, -30.0)}
+    result: dict = {"config": {"thrust_map": base.thrust_map, "approachThrust_N": thrusts}}
     limits = four_limits(base)
     result["limits"] = {k: vars(v) for k, v in limits.items()}
     print("| case | max perch speed [m/s] | failure above | trials |")

@@ -155,9 +155,8 @@ def run_multilink_raw(cfg: "TrialConfig", dt_fine_s: float = DT_FINE_S, dt_coars
                        body_contact=cfg.body_contact == "corners")
     pv = ml.P(p)
     v_n = cfg.v0_mps
-    q0, qd0 = ml.initial_state(pv, -math.radians(cfg.impact_pitch_deg), v_n, v_n * cfg.approach_s)
-    # The core flies the trial's impact pitch (one knob for the setpoint and the starting attitude).
-    core_params = replace(cfg.core, strategy=cfg.strategy, approachPitch_deg=cfg.impact_pitch_deg)
+    q0, qd0 = ml.initial_state(pv, -math.radians(cfg.approach_pitch_deg()), v_n, v_n * cfg.approach_s)
+    core_params = cfg.approach_core()
     core = Core(core_params)
 
     rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
@@ -229,7 +228,7 @@ def _normal_speed_at_contact(cfg: "TrialConfig", pv: ml.P, q0: np.ndarray, d: np
     dn, pn = float(d @ n), float(perp @ n)
     v_d = (cfg.v0_mps + a * t * pn) / -dn
     if not v_d > 0.05:
-        raise UsageError(f"v0_mps {cfg.v0_mps:g}: at impact_pitch_deg {cfg.impact_pitch_deg:g} the approach's "
+        raise UsageError(f"v0_mps {cfg.v0_mps:g}: at impact_pitch_deg {cfg.approach_pitch_deg():g} the approach's "
                          f"climb or sink alone brings the normal speed past it within approach_s {t:g} s")
     gap = -v_d * dn * t - 0.5 * a * t * t * pn
     q, qd = ml.initial_state(pv, float(q0[2]), v_d * -dn, gap)
@@ -387,15 +386,15 @@ def run_simplified_raw(cfg: "TrialConfig") -> RawRun:
     s = cfg.leg_stiffness_scale
     k = base.k_k_Npm if cfg.thigh_k_N_per_m is None else cfg.thigh_k_N_per_m
     b = base.b_k_Nspm if cfg.thigh_k_N_per_m is None else (cfg.thigh_b_Ns_per_m or 0.0)
-    fp = FlipParams(v0_mps=cfg.v0_mps, theta0_rad=math.radians(90.0 - cfg.impact_pitch_deg),
+    fp = FlipParams(v0_mps=cfg.v0_mps, theta0_rad=math.radians(90.0 - cfg.approach_pitch_deg()),
                     k_k_Npm=k * s, b_k_Nspm=b * s)
     af = _cfg_airframe(cfg)
-    core = Core(replace(cfg.core, strategy=cfg.strategy))
+    core = Core(cfg.approach_core())
     rng, imu_cfg = _imu_config(cfg.seed, cfg.imu_bias_scale, cfg.imu_noise_scale, cfg.vehicle)
     loop_cfg = ffi.new("ffsimLoopConfig_t *")
     motor_model.fill_c_config(loop_cfg, af.rotors, cfg.thrust_scale)
     sim = ffi.new("ffsimSimpLoop_t *")
-    pitch0 = -math.radians(cfg.impact_pitch_deg)
+    pitch0 = -math.radians(cfg.approach_pitch_deg())
     lib.ffsimImuInit(ffi.addressof(sim, "imu"), imu_cfg, int(rng.integers(1, 2**63 - 1)), pitch0)
     sim.plantParams = [fp.m_c_kg, fp.L0_m, fp.k_k_Npm, fp.b_k_Nspm, fp.g_mps2, fp.I_yy_kgm2]
     sim.variant = _VARIANT_ID[cfg.simplified_variant]

@@ -33,10 +33,13 @@ class TrialResult:
 
 
 def config_json(cfg: TrialConfig) -> dict[str, Any]:
-    """The config as JSON-able values (the core's params as a dict; foot_mu inf, no limit, as None,
-    which reads back as the airframe's: no limit for every airframe)."""
+    """The config as JSON-able values (the core's params as the dict the trial flew, the impact pitch
+    the one it flew; foot_mu inf, no limit, as None, which reads back as the airframe's: no limit for
+    every airframe)."""
     out: dict[str, Any] = {}
     for f in fields(cfg):
         v = getattr(cfg, f.name)
-        out[f.name] = asdict(v) if f.name == "core" else (None if isinstance(v, float) and not math.isfinite(v) else v)
+        out[f.name] = None if isinstance(v, float) and not math.isfinite(v) else v
+    out["core"] = asdict(cfg.approach_core())
+    out["impact_pitch_deg"] = cfg.approach_pitch_deg()
     return out

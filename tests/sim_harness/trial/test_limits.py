@@ -31,7 +31,7 @@ def test_that_the_thrust_map_row_flies_the_map_the_app_does_not(monkeypatch):
     from sim_harness.sensors.motors import resolve_thrust_map
 
     seen = []
-    monkeypatch.setattr(limits, "four_limits", lambda cfg: seen.append(cfg.thrust_map) or {})
+    monkeypatch.setattr(limits, "four_limits", lambda cfg, core_changes=None: seen.append(cfg.thrust_map) or {})
     monkeypatch.setattr(limits, "BRACKETS", {})
     limits.sensitivity(TrialConfig(thrust_map="app-config"))
     assert seen and seen[-1] != resolve_thrust_map("app-config")
@@ -39,7 +39,7 @@ def test_that_the_thrust_map_row_flies_the_map_the_app_does_not(monkeypatch):
 
 def test_that_the_tie_rows_fly_the_cable_tie_halved_and_doubled(monkeypatch):
     seen = []
-    monkeypatch.setattr(limits, "four_limits", lambda cfg: seen.append((cfg.tie, cfg.tie_stiffness_scale)) or {})
+    monkeypatch.setattr(limits, "four_limits", lambda cfg, core_changes=None: seen.append((cfg.tie, cfg.tie_stiffness_scale)) or {})
     monkeypatch.setattr(limits, "BRACKETS", {})
     out = limits.sensitivity(TrialConfig())
     assert seen[:3] == [("cable-tie", 1.0), ("cable-tie", 0.5), ("cable-tie", 2.0)]
@@ -48,7 +48,7 @@ def test_that_the_tie_rows_fly_the_cable_tie_halved_and_doubled(monkeypatch):
 
 def test_that_every_bracket_flies_its_ends_on_the_default_trial(monkeypatch):
     seen = []
-    monkeypatch.setattr(limits, "four_limits", lambda cfg: seen.append(cfg) or {})
+    monkeypatch.setattr(limits, "four_limits", lambda cfg, core_changes=None: seen.append(cfg) or {})
     out = limits.sensitivity(TrialConfig())
     spin = out["rotor spin-down time constant (25 ms)"]
     assert list(spin) == ["25 ms", "180 ms"]
@@ -71,6 +71,6 @@ def test_that_bad_input_to_the_limits_runner_is_one_line_and_exit_2(argv, capsys
 def test_that_the_limits_runner_refuses_a_bad_out_folder_before_any_trial(tmp_path, monkeypatch, capsys):
     blocker = tmp_path / "a-file"
     blocker.write_text("")
-    monkeypatch.setattr(limits, "four_limits", lambda cfg: pytest.fail("a trial ran before the folder check"))
+    monkeypatch.setattr(limits, "four_limits", lambda cfg, core_changes=None: pytest.fail("a trial ran before the folder check"))
     assert limits._main_one_line(["--no-sensitivity", "--out", str(blocker)]) == 2
     assert "is not a folder" in capsys.readouterr().err

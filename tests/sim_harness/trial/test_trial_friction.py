@@ -71,8 +71,15 @@ def test_that_a_weak_friction_lets_the_perched_vehicle_slide_down_the_wall():
     assert res.config.foot_mu == 0.3
 
 
-#: Issue 21's friction figures were taken with the old single 50 ms motor lag: the same here.
-ISSUE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05)
+#: Issue 21's friction figures were taken with the old single 50 ms motor lag and the old approach
+#: (30 deg and the level-flight 0.476 N, the core's defaults, on both walls): the same here.
+ISSUE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05, impact_pitch_deg=30.0)
+
+
+def _issue_core():
+    from sim_harness.core.binding import CoreParams
+
+    return CoreParams()
 
 
 def test_that_the_catch_skids_below_the_friction_it_needs_and_the_flip_changes():
@@ -80,13 +87,13 @@ def test_that_the_catch_skids_below_the_friction_it_needs_and_the_flip_changes()
     # about 8 mm (issue 21); with no limit the foot stays. The apex moved 4.6 deg in issue 21's
     # start state; with the approach solved for the normal speed at contact (and so the tangential
     # speed it leaves) it moves 1.8 deg: still a skid that changes the flip.
-    stuck = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, **ISSUE_MOTORS), record=False).metrics
-    skid = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, foot_mu=0.5, **ISSUE_MOTORS), record=False).metrics
+    stuck = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, core=_issue_core(), **ISSUE_MOTORS), record=False).metrics
+    skid = run_trial(TrialConfig(v0_mps=1.0, wall_alpha_deg=-30.0, foot_mu=0.5, core=_issue_core(), **ISSUE_MOTORS), record=False).metrics
     assert stuck["foot_slide_m"] == 0.0
     assert skid["foot_slide_m"] == pytest.approx(8e-3, abs=2e-3)
     assert stuck["min_theta_deg"] - skid["min_theta_deg"] == pytest.approx(1.8, abs=0.5)
 
 
 def test_that_a_skidding_catch_turns_a_perch_into_a_slide_on_the_vertical_wall():
-    assert run_trial(TrialConfig(v0_mps=2.0, **ISSUE_MOTORS), record=False).outcome == "perched"
-    assert run_trial(TrialConfig(v0_mps=2.0, foot_mu=0.5, **ISSUE_MOTORS), record=False).outcome == "slid"
+    assert run_trial(TrialConfig(v0_mps=2.0, core=_issue_core(), **ISSUE_MOTORS), record=False).outcome == "perched"
+    assert run_trial(TrialConfig(v0_mps=2.0, foot_mu=0.5, core=_issue_core(), **ISSUE_MOTORS), record=False).outcome == "slid"

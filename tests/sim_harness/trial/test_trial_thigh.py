@@ -19,14 +19,21 @@ from sim_harness.trial.run import TrialConfig, run_trial  # noqa: E402
 #: (the 1e6 N/m spring still gives ~2 um; measured: 176.497 and 14.829 deg).
 NQ7_FINAL_THETA_DEG, NQ7_MIN_THETA_DEG = 176.497, 14.827
 THETA_TOL_DEG = 0.5
-#: ... flown with the single 50 ms motor lag of that time, as these trials are.
-REFERENCE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05)
+#: ... flown with the single 50 ms motor lag and the approach of that time (30 deg and the core's
+#: level-flight 0.476 N, before the paper's Fig. 8 approach became the default), as these trials are.
+REFERENCE_MOTORS = dict(motor_tau_up_s=0.05, motor_tau_down_s=0.05, impact_pitch_deg=30.0)
+
+
+def _reference_core():
+    from sim_harness.core.binding import CoreParams
+
+    return CoreParams()
 
 
 @pytest.mark.parametrize("k_N_per_m", [None, 0.1 * RIGID_THIGH_K_N_PER_M])
 def test_that_a_rigid_thigh_flies_the_2_mps_trial_as_the_chain_without_the_slide(k_N_per_m):
     # The default, and a tenth of its stiffness: "rigid" is a stand-in whose value does not matter.
-    res = run_trial(TrialConfig(thigh_k_N_per_m=k_N_per_m, **REFERENCE_MOTORS), record=False)
+    res = run_trial(TrialConfig(thigh_k_N_per_m=k_N_per_m, core=_reference_core(), **REFERENCE_MOTORS), record=False)
     m = res.metrics
     assert res.outcome == "perched", res.reason
     assert m["releases"] == 0 and m["catches"] == 1
@@ -41,7 +48,7 @@ def test_that_the_papers_leg_spring_gives_by_centimetres_at_the_catch_and_over_r
     # 0.5 m v^2 = 0.5 k e^2 puts the compression near 7-8 cm; the spring gives that energy back to
     # the flip, which carries the body past theta = 0 onto the wall above the foot.
     k, b = TABLE_IV_THIGHS[0]
-    res = run_trial(TrialConfig(thigh_k_N_per_m=k, thigh_b_Ns_per_m=b, **REFERENCE_MOTORS), record=False)
+    res = run_trial(TrialConfig(thigh_k_N_per_m=k, thigh_b_Ns_per_m=b, core=_reference_core(), **REFERENCE_MOTORS), record=False)
     assert 0.05 < res.metrics["peak_thigh_compression_m"] < 0.1
     assert res.outcome == "over_rotated", res.reason
 

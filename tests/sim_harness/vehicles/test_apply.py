@@ -88,7 +88,7 @@ def test_that_a_sweep_flies_the_vehicle_it_is_given():
     for name in ("cf20", "cf21"):
         cfg = trial_config(make_spec(point, 0, 0, Scatter.none(), Nominal.from_trial_defaults(name)))
         assert cfg.vehicle == name
-        assert cfg.thrust_scale == pytest.approx(trial_overrides(load_vehicle(name), 54171.0, "foerster")["thrust_scale"],
+        assert cfg.thrust_scale == pytest.approx(trial_overrides(load_vehicle(name), 52000.0, "foerster")["thrust_scale"],
                                                  rel=1e-3)
     n = Nominal.from_trial_defaults("cf20")
     assert (n.motor_tau_up_s, n.motor_tau_down_s) == (DEFAULTS["motor_tau_up_s"], DEFAULTS["motor_tau_down_s"])
