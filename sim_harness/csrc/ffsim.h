@@ -55,7 +55,8 @@ typedef struct {
   double slipFt_N;      /* the sliding shear on the foot along t, +-mu N [N] */
   double footSdEnd_mps; /* foot along-wall rate at the step's end [m/s] */
   double slide_m;       /* total distance the held foot's anchor has slid along the wall [m] */
-  double demand_N;      /* pull the magnet must hold, max(0, -footFn), as applied by the last step [N] */
+  double demand_N;      /* pull the swing asks of the magnet in the last step: max(0, -footFn) of its
+                         * first pass, the foot stuck and held (above the capacity when saturated) [N] */
   double bodyFn_N;      /* wall normal force on the body corners [N] */
   int upperTouch;       /* with the foot held, a body corner touched on the flipped-up side (above the foot) */
   double bodyMinH_m;    /* lowest body corner height over the wall plane [m] */

@@ -615,7 +615,8 @@ static void catchImpulse(const double *p, ffsimPlant_t *x, chain_t *ch) {
 /*
  * The foot force the step actually applied: the implicit terms act on the velocity change, so the
  * force is f_start - (D + dt K)(v_end - v_start) along n and t (the start-of-step value carries a
- * spurious ~dt w^2 r term on a rotating chain that the solve cancels). The magnet demand is its pull.
+ * spurious ~dt w^2 r term on a rotating chain that the solve cancels). demand_N is its pull here;
+ * ffsimPlantStep keeps the first pass's.
  */
 static void footApplied(const double *p, ffsimPlant_t *x, const chainPt_t *foot, const double qdEnd[NQ]) {
   double vel[2];
@@ -650,6 +651,7 @@ int ffsimPlantStep(ffsimPlant_t *x, const double *p, const ffsimInput_t *u, doub
     forcesCh(p, x, u, &ch, f, d, fext, a, dt, &foot);
   }
   double qdEnd[NQ];
+  double askN = 0.0; /* the first pass's pull [N] */
   for (int pass = 0;; pass++) {
     for (int i = 0; i < NQ * NQ; i++) {
       a[i] += dt * d[i];
@@ -667,6 +669,9 @@ int ffsimPlantStep(ffsimPlant_t *x, const double *p, const ffsimInput_t *u, doub
       qdEnd[i] = x->qd[i] + f[i];
     }
     footApplied(p, x, &foot, qdEnd);
+    if (pass == 0) {
+      askN = x->demand_N;
+    }
     if (pass == 0 && p[FFSIM_P_LAWHELD] > 0.5 && x->held) {
       /* The stick force beyond friction at this step's pull: redo the step sliding, the shear at the
        * limit (should the pull then saturate, it falls to the capacity: the compression only grows). */
@@ -699,6 +704,10 @@ int ffsimPlantStep(ffsimPlant_t *x, const double *p, const ffsimInput_t *u, doub
     }
     break;
   }
+  /* The demand is what the swing asks of the magnet: the first pass's pull, the foot stuck and
+   * held by the same implicit solve; a redone step applies the capacity or the sliding shear
+   * instead (footFn_N), but the swing still asked this (multilink.py step). */
+  x->demand_N = askN;
   if (x->footSlip) {
     /* Where the stick spring alone asks more than the limit, its anchor slips to where the spring
      * holds exactly the limit (an elastoplastic "spring with a slipping anchor", moved towards the

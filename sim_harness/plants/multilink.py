@@ -250,7 +250,9 @@ class ContactState:
     held: bool = False
     anchor_s_m: float = 0.0
     armed: bool = True  # may be caught: false after a pull-off until the foot has left the wall plane
-    demand_N: float = 0.0  # the magnet's pull in the last step, as the step applied it (release test)
+    # The pull the swing asked of the magnet in the last step: the first pass's, the foot stuck and
+    # held (above the capacity when the step saturated; info["fn"] is what the step applied).
+    demand_N: float = 0.0
     saturated: bool = False  # this step holds the magnet's pull at its capacity
     slipping: bool = False  # this step slides the held foot: its shear is slip_ft_N, the anchor follows
     slip_ft_N: float = 0.0  # the sliding shear on the foot along t, +-foot_mu N [N]
@@ -480,7 +482,9 @@ def step(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, dt:
         hd_end = float(vel @ p.n)
         info["fn"] -= info["dn_imp"] * (hd_end - info["hd"])
         info["ft"] -= info["ds_imp"] * (sd_end - info["sd"])
-        info["demand"] = cs.demand_N = max(0.0, -info["fn"])
+        pull = max(0.0, -info["fn"])
+        if first:
+            asked = pull
         if first and p.lawHeld > 0.5 and cs.held:
             # A stick force beyond friction at this step's pull: redo the step sliding, the shear at
             # the limit. (Should the pull then saturate, it falls to the capacity: the compression
@@ -491,7 +495,7 @@ def step(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, dt:
                 cs.slip_ft_N = math.copysign(limit, info["ft"])
             # A linearly implicit pull beyond the magnet's capacity (at the shear the step will
             # apply): redo the step with the pull at it.
-            cs.saturated = cs.demand_N > magnet_capacity_N(p, info["h"], cs.slip_ft_N if cs.slipping else info["ft"])
+            cs.saturated = pull > magnet_capacity_N(p, info["h"], cs.slip_ft_N if cs.slipping else info["ft"])
             if cs.saturated or cs.slipping:
                 continue
         if pass_ == 1 and cs.saturated and hd_end < 0.0 and info["h"] + dt * hd_end <= touch_stretch_m(p):
@@ -500,6 +504,8 @@ def step(p: P, q: np.ndarray, qd: np.ndarray, u: ExtInput, cs: ContactState, dt:
             cs.saturated = False
             continue
         break
+    # What the swing asked, whatever the redone step applied (C ffsimPlantStep).
+    info["demand"] = cs.demand_N = asked
     if cs.slipping:
         # Where the stick spring alone asks more than the limit, its anchor slips to where the spring
         # holds exactly the limit (towards the foot: the spring's energy only falls; C ffsimPlantStep).

@@ -49,7 +49,8 @@ def _pull_off(kn_scale: float) -> dict:
     dt, pull0 = 1e-5, 0.8
     e0 = None
     work, worst, held_pull, released = 0.0, -math.inf, 0.0, False
-    asked = []  # (recorded demand, pull) on saturated steps
+    asked = []  # (recorded demand, applied pull, capacity) on saturated steps
+    held = []  # (recorded demand, applied pull) on held steps neither saturated nor sliding
     for k in range(40000):
         pull = pull0 + 2.0 * k * dt
         plant.u.dragForce_N = [-pull, 0.0]  # along n = -X, away from the wall
@@ -62,10 +63,13 @@ def _pull_off(kn_scale: float) -> dict:
             break
         held_pull = max(held_pull, -plant.x.footFn_N)
         if plant.x.footSat:
-            asked.append((plant.x.demand_N, pull))
+            cap = ml.magnet_capacity_N(pv, plant.x.footH_m, plant.x.footFt_N)
+            asked.append((plant.x.demand_N, -plant.x.footFn_N, cap))
+        elif not plant.x.footSlip:
+            held.append((plant.x.demand_N, max(0.0, -plant.x.footFn_N)))
         worst = max(worst, float(plant.lib.ffsimEnergy(plant.p, plant.x)) - e0 - work)
     return {"held_pull_N": held_pull, "energy_excess_J": worst, "released": released, "adhesion": pv.adhesion,
-            "asked": np.array(asked)}
+            "asked": np.array(asked), "held": np.array(held)}
 
 
 @pytest.mark.parametrize("kn_scale", [0.5, 1.0, 2.0])
@@ -75,6 +79,33 @@ def test_that_the_pull_off_is_the_magnets_capacity_whatever_the_contact_stiffnes
     r = _pull_off(kn_scale)
     assert r["released"]
     assert r["held_pull_N"] == pytest.approx(r["adhesion"], rel=2e-3)
+
+
+def test_that_a_saturated_steps_demand_is_what_the_pull_asks_not_the_capacity_it_gets():
+    # Pulled slowly off the wall, the saturated steps apply the capacity, yet record the larger pull
+    # the stuck foot would have needed (the first pass's); the held steps before them record what
+    # they applied.
+    r = _pull_off(1.0)
+    demand, applied, cap = r["asked"].T
+    assert len(demand) > 0
+    np.testing.assert_allclose(applied, cap, rtol=1e-6)
+    assert np.all(demand > cap)
+    held_demand, held_pull = r["held"].T
+    assert len(held_demand) > 1000
+    np.testing.assert_array_equal(held_demand, held_pull)
+
+
+def test_that_the_trials_peak_demand_is_the_largest_pull_asked_not_the_capacity():
+    from sim_harness.trial.run import TrialConfig, run_trial
+
+    res = run_trial(TrialConfig(strategy="flip", v0_mps=2.0, duration_s=1.6), record=True)
+    _, demand = res.log.signal("sim.magnetDemand")
+    _, fn = res.log.signal("sim.normalForce")
+    _, held = res.log.signal("sim.held")
+    on = held > 0.5
+    # Unsaturated records: the demand is the applied pull; the peak covers every step, the records too.
+    assert np.sum(demand[on] == np.maximum(0.0, -fn[on])) > 0.9 * on.sum()
+    assert res.metrics["peak_magnet_demand_N"] >= float(np.max(demand))
 
 
 def test_that_the_energy_carries_no_phantom_spring_while_the_magnet_is_saturated():
