@@ -194,11 +194,14 @@ def test_that_the_twins_agree_on_every_flag_of_a_step(held):
 def test_that_the_recorded_demand_does_not_alternate_as_the_magnet_saturates():
     # The saturation test once took the damper's start-of-step share too and saturated steps the
     # implicit pull kept below the capacity: the 1 kHz demand jumped by 0.33 N from one sample
-    # to the next before the 2 m/s flip-only release. What is left at the onset is under 0.2 N.
+    # to the next before the 2 m/s flip-only release. What is left (up to 0.15 N, docs/model.md)
+    # is in samples whose demand is the pull they applied: the contact's dynamics, not the record.
     from sim_harness.trial.run import TrialConfig, run_trial
 
     res = run_trial(TrialConfig(strategy="flip", v0_mps=2.0, duration_s=1.6), record=True)
     t, demand = res.log.signal("sim.magnetDemand")
+    _, fn = res.log.signal("sim.normalForce")
     before = (t > res.metrics["detach_t_s"] - 0.06) & (t < res.metrics["detach_t_s"])
     assert before.sum() > 50
-    assert float(np.max(np.abs(np.diff(demand[before])))) < 0.2
+    assert float(np.max(np.abs(np.diff(demand[before])))) < 0.16
+    np.testing.assert_array_equal(demand[before], np.maximum(0.0, -fn[before]))
