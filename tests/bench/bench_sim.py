@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from sim_harness.core.binding import CoreParams  # noqa: E402
+from sim_harness.trial.config import wall_core  # noqa: E402
 from sim_harness.trial.run import TrialConfig, run_trial  # noqa: E402
 
 
@@ -117,7 +118,7 @@ def main() -> int:
         ("multilink 3 s, flip-and-flap, 2 m/s, vertical (record=False)",
          TrialConfig(model="multilink", duration_s=3.0), False, 30.0),
         ("multilink 3 s, stiffer flap (full scale 1 N, kd 3)",
-         TrialConfig(model="multilink", duration_s=3.0, core=CoreParams(pdFullScale_N=1.0, kd=3.0)), False, 30.0),
+         TrialConfig(model="multilink", duration_s=3.0, core=replace(wall_core(0.0), pdFullScale_N=1.0, kd=3.0)), False, 30.0),
         ("multilink 3 s, -30 deg wall (record=False)",
          TrialConfig(model="multilink", wall_alpha_deg=-30.0, duration_s=3.0), False, 30.0),
         ("multilink 3 s with the FlightLog (record=True)",

@@ -44,7 +44,10 @@ def test_that_the_perching_trials_pose_strip_shows_every_moment_of_the_story(sim
     assert not tr.held[tr.index(t["approach"])] and tr.held[tr.index(t["contact"])] and tr.held[tr.index(t["perched"])]
     # The apex is the flip's highest pose (theta smallest), the bottom of the swing its lowest: theta
     # within 1 deg of its largest value between the flap's start and the perch, for the first time.
-    assert tr.theta_deg[tr.index(t["apex"])] < 40.0
+    # (At the paper's approach the 2 m/s flip rises from 60 deg at contact to about 48 deg.)
+    rise = tr.theta_deg[tr.index(t["catch"]):tr.index(t["flap start"]) + 1]
+    assert tr.theta_deg[tr.index(t["apex"])] == pytest.approx(np.min(rise), abs=1.0)
+    assert tr.theta_deg[tr.index(t["apex"])] < tr.theta_deg[tr.index(t["contact"])] - 10.0
     swing = tr.theta_deg[tr.index(t["flap start"]):tr.index(t["perched"])]
     k = tr.index(t["bottom of swing"])
     assert 150.0 < tr.theta_deg[k] and tr.theta_deg[k] >= np.max(swing) - 1.0
