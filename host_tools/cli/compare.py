@@ -54,8 +54,7 @@ def _one(path: str, ignore_crc: bool) -> tuple[str, FlightLog]:
 
 def rerun(cond: Conditions, args: argparse.Namespace) -> tuple[FlightLog, str]:
     """The simulated trial of the flight's conditions, and how it was set up, in words."""
-    from sim_harness.core.binding import CoreParams  # deferred: compiles the core
-    from sim_harness.trial.config import TrialConfig
+    from sim_harness.trial.config import TrialConfig  # deferred: the run compiles the core
     from sim_harness.trial.run import run_trial
 
     if args.v0 is not None:
@@ -70,9 +69,8 @@ def rerun(cond: Conditions, args: argparse.Namespace) -> tuple[FlightLog, str]:
         kw["impact_pitch_deg"] = -cond.pitch_at_impact_deg  # the sim's is nose-down positive
         pitch_txt = f"{cond.pitch_at_impact_deg:.1f} deg ({cond.pitch_source})"
     try:
-        core = CoreParams(strategy=strategy)
-        cfg = TrialConfig(model=args.model, strategy=strategy, v0_mps=cond.v0_mps, wall_alpha_deg=args.wall,
-                          core=core, **kw)
+        # core left to the wall's (the paper's approach thrust there, trial.config.wall_core)
+        cfg = TrialConfig(model=args.model, strategy=strategy, v0_mps=cond.v0_mps, wall_alpha_deg=args.wall, **kw)
         cfg.validate()
     except UsageError as exc:
         why = f" (its impact speed is {cond.v0_method}; give --v0)" if cond.v0_estimated else ""
