@@ -84,9 +84,9 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p._negative_number_matcher = _NEGATIVE_VALUES  # argparse has no public hook for this
     p.add_argument("--model", choices=MODELS, default="multilink", help="plant model (default: %(default)s)")
     p.add_argument("--trials", type=int, default=20, help="Monte Carlo trials per grid point (tune: per candidate and ladder speed); "
-                   "the v90 interval (nominal 95 %%) held the truth in 0.78 of synthetic data sets "
-                   "at 3 trials per speed, 0.93 at 5, 0.94 at 10, 0.98 at 20 "
-                   "(tests/bench/bench_envelope_coverage.py) (default: %(default)s)")
+                   "the v90 and v50 intervals (nominal 95 %%) held the truth in at least 0.94 of 1000 "
+                   "synthetic data sets of each of five shapes at 20 and 40 trials per speed, 0.937 "
+                   "at 10 (docs/statistics.md) (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random draw, an integer >= 0 (default: %(default)s)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: all cores, %(default)s)")
@@ -188,6 +188,13 @@ def print_table(summary: dict[str, Any], stream: Any = sys.stdout) -> None:
     marks = [speed_cell(m) for c in summary["envelope"] for m in c["max_perch_speed"].values()]
     if any(not cell[:1].isdigit() for cell in marks):
         print(TABLE_LEGEND, file=stream)
+    unshown = [c for c in summary["envelope"] if (c["max_perch_speed"]["p90"].get("peak_lower_bound") or 0.0) < 0.9]
+    if unshown:
+        worst = max(c["max_perch_speed"]["p90"].get("peak_lower_bound") or 0.0 for c in unshown)
+        print(f"v90: in {len(unshown)} of {len(summary['envelope'])} cases no tested speed shows 90 % by "
+              f"itself (one-sided 95 % lower bound of the best point's rate at most {worst:.2f}; "
+              f"29/29 is the least that shows it): those v90s rest on the logistic fit's shape "
+              f"(docs/statistics.md)", file=stream)
 
 
 def run(args: argparse.Namespace) -> int:

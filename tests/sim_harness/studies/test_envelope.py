@@ -51,7 +51,8 @@ def test_that_separated_data_give_a_finite_limit_between_the_last_success_and_th
     y = v <= 2.0
     m = max_perch_speed(v, y, np.repeat(np.arange(5), 10), target=0.9, n_boot=100)
     assert m.censored == "" and 2.0 < m.estimate_mps < 2.5
-    assert 2.0 <= m.ci_lo_mps <= m.estimate_mps <= m.ci_hi_mps <= 2.5
+    # 10/10 at 2 m/s shows only P >= 0.74 there, so the interval may reach below the bracket.
+    assert 1.0 < m.ci_lo_mps <= 2.0 < m.estimate_mps < 2.5 <= m.ci_hi_mps
 
 
 def test_that_the_estimate_lands_near_the_true_90_percent_speed() -> None:
@@ -213,10 +214,53 @@ def test_that_a_rate_that_does_not_fall_past_the_best_point_has_no_falling_limit
     assert m.peak_mps == 1.0 and m.censored == "nolimit" and math.isnan(m.estimate_mps)
 
 
-@pytest.mark.parametrize("n", [1, 3, 5])
+@pytest.mark.parametrize("n", [5, 10])
 def test_that_separated_data_give_an_interval_at_least_as_wide_as_the_separation_bracket(n: int) -> None:
     # 5/5 at 2 m/s, 0/5 at 3 m/s once printed "v90 2.04 (2.04-2.04)": stratified resampling of
     # all-or-nothing points has nothing to resample.
     for m in _limits(_counts([2.0, 3.0], [n, 0], n)).values():
         assert m.censored == ""
         assert m.ci_lo_mps <= 2.0 and m.ci_hi_mps >= 3.0
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_that_too_few_trials_to_place_v90_above_the_slowest_speed_read_below_it_not_a_clamp(n: int) -> None:
+    # n/n at 2 m/s then 0/n once read "v90 2.00 (2.00-2.00)", a clamp to the best point; 3/3
+    # shows only P >= 0.37 there, and the fit crosses 90 % before 2 m/s.
+    lims = _limits(_counts([2.0, 3.0], [n, 0], n))
+    assert (lims["v90"].censored, lims["v90"].estimate_mps) == ("below", 2.0)
+    assert lims["v50"].censored == "" and lims["v50"].ci_lo_mps <= 2.0 and lims["v50"].ci_hi_mps >= 3.0
+
+
+def test_that_the_interval_holds_its_estimate_on_skewed_and_sparse_data() -> None:
+    # The percentile interval alone can miss the estimate; its union with the basic interval
+    # cannot, so no widening to the estimate is needed (or present).
+    rng = np.random.default_rng(7)
+    speeds = np.arange(1.0, 4.01, 0.5)
+    checked = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 12))
+        v = np.repeat(speeds, n)
+        p = 1.0 / (1.0 + np.exp(-(rng.uniform(0, 4) - rng.uniform(0.5, 15) * (v - rng.uniform(1.5, 3.5)))))
+        m = max_perch_speed(v, rng.random(v.size) < p, np.repeat(np.arange(7), n), n_boot=60,
+                            seed=int(rng.integers(1000)))
+        if m.censored == "":
+            checked += 1
+            assert m.ci_lo_mps <= m.estimate_mps <= m.ci_hi_mps
+    assert checked >= 150
+
+
+def test_that_no_speed_shown_at_the_target_is_said_beside_the_sweep_table() -> None:
+    import io
+
+    from host_tools.cli.sweep import print_table
+
+    # 9/10 at the best point shows only P >= 0.61; 30/30 shows 0.905.
+    shown, unshown = _counts([1.0, 2.0, 3.0], [30, 30, 0], 30), _counts([1.0, 2.0, 3.0], [9, 9, 0], 10)
+    for rows, k, n in ((shown, 30, 30), (unshown, 9, 10)):
+        (case,) = envelope.case_envelopes(rows, n_boot=20)
+        assert case.max_speed[0.9].peak_lower_bound == pytest.approx(envelope.lower_bound(k, n))
+        buf = io.StringIO()
+        print_table({"envelope": [case.as_dict()]}, buf)
+        assert ("no tested speed shows 90 %" in buf.getvalue()) == (k < 29)
+    assert envelope.lower_bound(29, 29) >= 0.9 > envelope.lower_bound(28, 28)
