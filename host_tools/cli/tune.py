@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target", type=float, default=0.9, help="success probability to hold (default: %(default)s)")
     p.add_argument("--budget", type=int, default=2000, help="trials in all, confirmation included (default: %(default)s)")
     p.add_argument("--points-per-axis", type=int, default=3, help="coarse grid points per searched axis (default: %(default)s)")
-    p.add_argument("--confirm", type=int, default=40, help="fresh trials at the optimum's speed (default: %(default)s)")
+    p.add_argument("--confirm", type=int, default=61, help="fresh trials at the low end of the optimum's interval; they decide whether the target is met (default: %(default)s)")
     p.add_argument("--out", type=Path, default=None,
                    help="folder for tune.json and tune_trials.csv (trials kept as they finish; "
                         "a rerun resumes)")

@@ -3,12 +3,20 @@
 A candidate (kp, kd [, leg stiffness scale, detector threshold]) is scored by
 its maximum perch speed at the target probability (sim_harness.studies.envelope),
 measured on a fixed speed ladder with `trials` trials per speed. The search is
-a coarse grid over the bounds (kp linear, the others logarithmic), then
-refinements that halve the spacing around the best candidate, until the trial
-budget is spent. Every candidate sees the same scatter draws at the same
-ladder speed (common random numbers: seeds derive from the speed and trial
-index, not the candidate), so candidates differ by their gains, not their
-luck. The optimum is then confirmed on fresh draws at its estimated speed.
+successive halving: a coarse grid over the bounds (kp linear, the others
+logarithmic), then stages that keep the candidates indistinguishable from the
+best (at most half) and add refinements halving the spacing around it, each
+stage on fresh draws, so a lucky sample picks a winner but never confirms it.
+Inside a stage every candidate sees the same scatter draws at the same ladder
+speed (common random numbers), so candidates are compared paired: a one-sided
+exact McNemar test of the best against each other candidate on their shared
+draws at and above the best's peak speed, Holm's step-down across candidates
+(family-wise 5 %); those it cannot separate are reported. The claim is the
+confirmation's: fresh draws at the lower end of the winner's interval, and
+`met_target` only when their one-sided 95 % lower bound (Clopper-Pearson) is at
+or above the target, a single test on data that did not choose the winner, so
+the false-"met" rate is at most 5 % however many candidates were searched.
+An optimum on a search bound is flagged.
 """
 
 from __future__ import annotations
@@ -21,11 +29,12 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+from scipy.stats import binom
 
 from host_tools.analysis.stats import wilson_interval
 from host_tools.errors import UsageError
 from host_tools.folders import ensure_folder
-from sim_harness.studies.envelope import max_perch_speed
+from sim_harness.studies.envelope import lower_bound, max_perch_speed
 from sim_harness.studies.grid import SweepPoint
 from sim_harness.studies.runner import Progress, Runner, open_runner, say_interrupted
 from sim_harness.studies.scatter import Nominal, Scatter
@@ -36,8 +45,9 @@ from sim_harness.studies.table import TrialTable, read_trials, resumable, trial_
 
 DIMENSIONS: tuple[str, ...] = ("kp", "kd", "leg_stiffness_scale", "impact_acc_g")
 # Confirmation draws live on their own seed stream, apart from every ladder speed (whose seed key is
-# its speed in mm/s, at most 20,000).
+# (its speed in mm/s, at most 20,000; the stage)).
 CONFIRM_SEED_KEY = 1_000_000
+FAMILY_ALPHA = 0.05  # Holm's family-wise level for "distinguishable from the best"
 # The ladder is extended down to this speed at most, and up to the sweep's limit (validate_plan).
 LADDER_FLOOR_MPS = 0.05
 LADDER_CEILING_MPS = 20.0
@@ -68,7 +78,7 @@ class TunePlan:
     budget: int = 2000  # trials in all, confirmation included
     target: float = 0.9
     points_per_axis: int = 3
-    confirm_trials: int = 40
+    confirm_trials: int = 61  # the fewest trials with which 2 failures still show 90 % at 95 % (59/61)
     seed: int = 0
     model: str = "multilink"
     strategy: str = "flip-and-flap"
@@ -115,9 +125,13 @@ class TuneResult:
     trials_used: int
     rows: list[dict[str, Any]]
     ladder_mps: tuple[float, ...] = ()  # the ladder as searched (extended to bracket the optimum)
-    met_target: bool = True  # False: no candidate reached the target even at the slowest speed tried
+    met_target: bool = True  # the confirmation's one-sided 95 % lower bound is at or above the target
     notes: tuple[str, ...] = ()
     resumed_trials: int = 0
+    confirm_lower_bound: float = math.nan  # one-sided 95 % (Clopper-Pearson)
+    indistinguishable: tuple[Candidate, ...] = ()  # last stage: not separated from the best (Holm 5 %)
+    on_bound: tuple[str, ...] = ()  # "kp at its upper bound 0.4", ...
+    search_met: bool = False  # the winner's own stage data put a limit at the target
 
     def fingerprint(self) -> dict[str, Any]:
         return tune_fingerprint(self.plan, self.plan.nominal)
@@ -153,7 +167,11 @@ class TuneResult:
                 "n": self.confirm_n,
                 "rate": self.confirm_perched / self.confirm_n if self.confirm_n else None,
                 "ci95": list(self.confirm_ci),
+                "lower_bound95": self.confirm_lower_bound,
             },
+            "search_met": self.search_met,
+            "indistinguishable": [asdict(c) for c in self.indistinguishable],
+            "on_bound": list(self.on_bound),
             "candidates": [asdict(c) for c in self.candidates],
         }
 
@@ -380,35 +398,34 @@ def _search(plan: TunePlan, nominal: Nominal, trials: _Trials) -> TuneResult:
     bar = trials.bar
 
     rows: list[dict[str, Any]] = []
-    evaluated: dict[tuple, Candidate] = {}
-    stage_of: dict[tuple, int] = {}
+    evaluated: dict[tuple, Candidate] = {}  # the current stage's candidates, scored on its draws
+    history: list[Candidate] = []
     point_counter = itertools.count()
     ladder = sorted(plan.speeds_mps)
     notes: list[str] = []
     used = 0
+    stage = 0
+
+    def stage_rows(g: tuple, st: int) -> list[dict[str, Any]]:
+        return [r for r in rows if _gains_of(r) == g and r["stage"] == st]
 
     def run_points(gain_sets: list[tuple], speeds: list[float]) -> None:
         nonlocal used
+        # The stage is in the seed key: each stage draws afresh, its candidates share the draws.
         points = [SweepPoint(next(point_counter), plan.model, plan.strategy, plan.wall_alpha_deg, v,
-                             g[0], g[1], g[2], g[3], (int(round(v * 1000)),))
+                             g[0], g[1], g[2], g[3], (int(round(v * 1000)), stage))
                   for g in gain_sets for v in speeds]
         specs = [make_spec(p, t, plan.seed, plan.scatter, nominal) for p in points for t in range(plan.trials)]
-        rows.extend(trials.run(specs))
+        rows.extend({**r, "stage": stage} for r in trials.run(specs))
         used += len(specs)
 
     def score(gain_sets: list[tuple]) -> None:
         for g in gain_sets:
-            mine = [r for r in rows if _gains_of(r) == g]
+            mine = stage_rows(g, stage)
             v, cens, peak, peak_rate = _score(mine, plan.target)
-            evaluated[g] = Candidate(g[0], g[1], g[2], g[3], stage_of[g], v, cens,
+            evaluated[g] = Candidate(g[0], g[1], g[2], g[3], stage, v, cens,
                                      sum(r["outcome"] == "perched" for r in mine), len(mine),
                                      peak, peak_rate)
-
-    def evaluate(gain_sets: list[tuple], stage: int) -> None:
-        for g in gain_sets:
-            stage_of[g] = stage
-        run_points(gain_sets, ladder)
-        score(gain_sets)
 
     def bracket() -> None:
         """Extend the ladder until the best candidate's limit lies inside it (or the budget ends)."""
@@ -437,17 +454,8 @@ def _search(plan: TunePlan, nominal: Nominal, trials: _Trials) -> TuneResult:
         full = {**defaults, **values}
         return tuple(full[d] for d in DIMENSIONS)
 
-    axes = {d: _axis(*getattr(plan.space, d), plan.points_per_axis, log_scale[d]) for d in dims}
-    steps = {d: (axes[d][1] / axes[d][0] if log_scale[d] else axes[d][1] - axes[d][0])
-             if len(axes[d]) > 1 else None for d in dims}
-    coarse = [gain_set(dict(zip(dims, combo))) for combo in itertools.product(*(axes[d] for d in dims))]
-    evaluate(coarse, 0)
-    bracket()
-    stage = 0
-    while True:
-        best = _ranked(evaluated)[0]
-        stage += 1
-        new_sets = []
+    def refinements(best: Candidate) -> list[tuple]:
+        out = []
         for combo in itertools.product(*([-1, 0, 1] for _ in dims)):
             values = {}
             for d, k in zip(dims, combo):
@@ -462,53 +470,131 @@ def _search(plan: TunePlan, nominal: Nominal, trials: _Trials) -> TuneResult:
                 else:
                     x = centre + k * step * 0.5 ** stage
                 values[d] = round(float(min(max(x, lo), hi)), 6)
-            g = gain_set(values)
-            if g not in evaluated and g not in new_sets:
-                new_sets.append(g)
-        room = (plan.budget - plan.confirm_trials - used) // (len(ladder) * plan.trials)
-        if not new_sets or room <= 0 or stage > 6:
-            break
-        evaluate(new_sets[:room], stage)
-        bracket()
+            out.append(gain_set(values))
+        return out
 
-    ranked = _ranked(evaluated)
+    axes = {d: _axis(*getattr(plan.space, d), plan.points_per_axis, log_scale[d]) for d in dims}
+    steps = {d: (axes[d][1] / axes[d][0] if log_scale[d] else axes[d][1] - axes[d][0])
+             if len(axes[d]) > 1 else None for d in dims}
+    current = [gain_set(dict(zip(dims, combo))) for combo in itertools.product(*(axes[d] for d in dims))]
+    while True:
+        evaluated = {}
+        run_points(current, ladder)
+        score(current)
+        bracket()
+        ranked = _ranked(evaluated)
+        history.extend(ranked)
+        same = _indistinguishable(ranked, {g: stage_rows(g, stage) for g in evaluated})
+        if stage >= 6:
+            break
+        # Successive halving: the best and those the paired test cannot separate from it, at most
+        # half the stage, go on to fresh draws beside the refinements around the best.
+        keep = [c.gains() for c in same[: max(1, len(ranked) // 2)]]
+        stage += 1
+        nxt = keep + [g for g in refinements(ranked[0]) if g not in keep]
+        nxt = list(dict.fromkeys(nxt))
+        room = (plan.budget - plan.confirm_trials - used) // (len(ladder) * plan.trials)
+        if len(nxt) <= len(keep) and len(keep) == 1 or room <= 1:
+            stage -= 1
+            break
+        current = nxt[:room]
+
     best = ranked[0]
-    met = best.met()
     runner_up = ranked[1] if len(ranked) > 1 else None
-    if not met:
+    search_met = best.met()
+    if not search_met:
+        at_peak = [r["outcome"] == "perched" for r in stage_rows(best.gains(), stage)
+                   if r["v_nominal_mps"] == best.peak_mps]
+        shown = (f"{sum(at_peak)}/{len(at_peak)} at {best.peak_mps:g} m/s (one-sided 95 % lower bound "
+                 f"{lower_bound(sum(at_peak), len(at_peak)):.2f})")
         where = (f"even at {ladder[0]:g} m/s, the slowest speed tried" if best.censored == "below" else
-                 f"at any speed tried ({ladder[0]:g}-{ladder[-1]:g} m/s); the best, "
-                 f"{best.peak_rate:.0%} at {best.peak_mps:g} m/s, is inside the ladder")
-        notes.insert(0, f"nothing met the target: no candidate perched {plan.target:.0%} of its trials {where}")
-    mine = [r for r in rows if _gains_of(r) == best.gains()]
+                 f"at any speed tried ({ladder[0]:g}-{ladder[-1]:g} m/s); the best point, {shown}, "
+                 f"is inside the ladder")
+        notes.insert(0, f"nothing met the target: no candidate's falling side reaches {plan.target:.0%} {where}")
+    mine = stage_rows(best.gains(), stage)
     ms = max_perch_speed([r["v0_mps"] for r in mine], [r["outcome"] == "perched" for r in mine],
                          [r["point_index"] for r in mine], target=plan.target, n_boot=400, seed=plan.seed,
                          v_nominal_mps=[r["v_nominal_mps"] for r in mine])
 
-    # Fresh draws at the estimated speed (rounded down to 0.05 m/s): the winner's own data flatter it.
-    confirm_v = (max(0.05, math.floor(best.v_target_mps / 0.05 + 1e-9) * 0.05) if met
-                 else math.nan)  # no limit, no speed to confirm
+    # Fresh draws at the low end of the winner's interval (its estimate is the target rate
+    # itself, which a lower bound cannot show), rounded down to 0.05 m/s.
+    if best.censored == "":
+        v_claim = ms.ci_lo_mps
+    elif best.censored == "above":
+        v_claim = best.v_target_mps
+    else:
+        v_claim = math.nan  # no limit, no speed to confirm
+    confirm_v = max(0.05, math.floor(v_claim / 0.05 + 1e-9) * 0.05) if math.isfinite(v_claim) else math.nan
     k = n = 0
-    confirm = plan.confirm_trials if met else 0
+    confirm = plan.confirm_trials if math.isfinite(confirm_v) else 0
     bar.total = used + confirm  # the search is done: what is left is known
     if confirm:
         point = SweepPoint(next(point_counter), plan.model, plan.strategy, plan.wall_alpha_deg,
                            round(confirm_v, 6), *best.gains(), (CONFIRM_SEED_KEY,))
         new = trials.run([make_spec(point, t, plan.seed, plan.scatter, nominal) for t in range(confirm)])
         used += len(new)
-        rows.extend(new)
+        rows.extend({**r, "stage": -1} for r in new)
         n = len(new)
         k = sum(r["outcome"] == "perched" for r in new)
     elif plan.confirm_trials:
         notes.append("no confirmation run: there is no speed to confirm")
     ci = tuple(float(x) for x in wilson_interval(k, n)) if n else (math.nan, math.nan)
-    # Two candidates both under the slowest speed tie at that bound: a margin would be an artefact.
+    lb = lower_bound(k, n) if n else math.nan
+    met = bool(n) and lb >= plan.target
+    if search_met and n and not met:
+        notes.insert(0, f"the confirmation does not uphold the search: {k}/{n} perched at {confirm_v:.2f} m/s, "
+                        f"one-sided 95 % lower bound {lb:.2f} < {plan.target:g}")
+    on_bound = _on_bound(best, plan.space)
+    notes.extend(f"optimum on a search bound: {b}; widen the range" for b in on_bound)
     margin = (best.v_target_mps - runner_up.v_target_mps
-              if runner_up and met and runner_up.met() else None)
+              if runner_up and search_met and runner_up.met() else None)
+    for r in rows:
+        r.pop("stage", None)
     return TuneResult(plan, best, runner_up, (ms.ci_lo_mps, ms.ci_hi_mps), margin,
-                      round(confirm_v, 6) if met else confirm_v,
-                      k, n, ci, ranked, used, rows, tuple(ladder), met, tuple(notes),
-                      trials.reused)  # type: ignore[arg-type]
+                      round(confirm_v, 6) if math.isfinite(confirm_v) else confirm_v,
+                      k, n, ci, history, used, rows, tuple(ladder), met, tuple(notes),
+                      trials.reused, lb, tuple(same), on_bound, search_met)  # type: ignore[arg-type]
+
+
+def _indistinguishable(ranked: list[Candidate], rows: Mapping[tuple, list[dict[str, Any]]]) -> list[Candidate]:
+    """The best and every candidate of its stage that Holm's step-down (family-wise FAMILY_ALPHA)
+    does not separate from it by a one-sided exact McNemar test on their shared draws at and above
+    the best's peak speed (the falling side decides the limit). Shared draws pair up by ladder
+    speed and trial index: the stage's common random numbers."""
+    best = ranked[0]
+    floor = best.peak_mps if best.peak_mps is not None else -math.inf
+
+    def outcomes(g: tuple) -> dict[tuple, bool]:
+        return {(r["v_nominal_mps"], r["trial_index"]): r["outcome"] == "perched"
+                for r in rows[g] if r["v_nominal_mps"] >= floor}
+
+    mine = outcomes(best.gains())
+    pvals = []
+    for c in ranked[1:]:
+        other = outcomes(c.gains())
+        shared = mine.keys() & other.keys()
+        b = sum(mine[s] and not other[s] for s in shared)
+        d = sum(other[s] and not mine[s] for s in shared)
+        pvals.append(float(binom.sf(b - 1, b + d, 0.5)) if b + d else 1.0)
+    order = np.argsort(pvals, kind="stable")
+    separated = set()
+    for rank, i in enumerate(order):
+        if pvals[i] > FAMILY_ALPHA / (len(pvals) - rank):
+            break
+        separated.add(int(i))
+    return [best] + [c for i, c in enumerate(ranked[1:]) if i not in separated]
+
+
+def _on_bound(best: Candidate, space: TuneSpace) -> tuple[str, ...]:
+    out = []
+    for d in space.searched():
+        lo, hi = getattr(space, d)
+        x = getattr(best, d)
+        if lo == hi:
+            continue
+        if x == lo or x == hi:
+            out.append(f"{d} at its {'lower' if x == lo else 'upper'} bound {x:g}")
+    return tuple(out)
 
 
 def _gains_of(r: Mapping[str, Any]) -> tuple:
@@ -540,21 +626,30 @@ def _speed_text(c: Candidate, ci: tuple[float, float]) -> str:
 
 def summary_lines(res: TuneResult) -> Sequence[str]:
     b = res.best
+    label = "best" if res.met_target else ("best, unconfirmed" if res.search_met else "least bad")
     lines = [
         f"wall {res.plan.wall_alpha_deg:g} deg, {res.plan.strategy}, target {res.plan.target:.0%} perched, "
         f"{res.trials_used} trials of {res.plan.budget}"
         + (f" ({res.resumed_trials} reused from an earlier run)" if res.resumed_trials else ""),
         *(f"note: {n}" for n in res.notes),
-        f"{'best' if res.met_target else 'least bad'}: kp {b.kp:g} N/rad, kd {b.kd:g} N s/rad, leg x{b.leg_stiffness_scale:g}, "
+        f"{label}: kp {b.kp:g} N/rad, kd {b.kd:g} N s/rad, leg x{b.leg_stiffness_scale:g}, "
         f"threshold {'default' if b.impact_acc_g is None else f'{b.impact_acc_g:g} g'}",
-        f"  max perch speed at {res.plan.target:.0%}: {_speed_text(b, res.v_target_ci_mps)}",
+        f"  search estimate of the max perch speed at {res.plan.target:.0%}: {_speed_text(b, res.v_target_ci_mps)}"
+        f" (stage {b.stage} draws, which chose it)",
     ]
     if res.margin_mps is not None and res.runner_up is not None:
         r = res.runner_up
         # Two estimates within the printed precision are a tie, not a "+0.00" win.
         margin = "tie" if abs(res.margin_mps) < 0.005 else f"{res.margin_mps:+.2f} m/s"
         lines.append(f"  margin over the runner-up (kp {r.kp:g}, kd {r.kd:g}): {margin}")
+    others = res.indistinguishable[1:]
+    if others:
+        shown = "; ".join(f"kp {c.kp:g}, kd {c.kd:g}" for c in others[:4]) + ("; ..." if len(others) > 4 else "")
+        lines.append(f"  not separated from the best (paired on shared draws, Holm 5 %): {len(others)} "
+                     f"candidate{'s' if len(others) > 1 else ''} ({shown})")
     if res.confirm_n:
-        lines.append(f"  confirmation at {res.confirm_speed_mps:.2f} m/s: {res.confirm_perched}/{res.confirm_n} "
-                     f"perched (95% CI {res.confirm_ci[0]:.2f}-{res.confirm_ci[1]:.2f})")
+        verdict = ("the target is met" if res.met_target else
+                   f"does not show {res.plan.target:.0%} (the claim stands unconfirmed)")
+        lines.append(f"  confirmation on fresh draws at {res.confirm_speed_mps:.2f} m/s: {res.confirm_perched}/"
+                     f"{res.confirm_n} perched, one-sided 95% lower bound {res.confirm_lower_bound:.2f}: {verdict}")
     return lines

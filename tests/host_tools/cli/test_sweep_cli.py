@@ -140,7 +140,7 @@ def test_that_edge_input_to_sweep_and_tune_exits_2_in_one_line(
     ("sweep", ["(default: 1:4:0.5)", "(default: 0,-30)", "(default: 20)", "(default: 0)", "(default: out/sweep)",
                "(default: png)", "(default: multilink)"]),
     ("tune", ["(default: 0,0.4)", "(default: 0.3,6)", "(default: 1:5:0.5)", "(default: 2000)", "(default: 10)",
-              "(default: 0.9)", "(default: 40)"]),
+              "(default: 0.9)", "(default: 61)"]),
 ])
 def test_that_help_shows_the_defaults(capsys: pytest.CaptureFixture[str], command: str, defaults: list[str]) -> None:
     with pytest.raises(SystemExit) as done:

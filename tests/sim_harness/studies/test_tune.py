@@ -10,7 +10,9 @@ import pytest
 
 from host_tools.errors import UsageError
 from sim_harness.studies.table import read_trials
-from sim_harness.studies.tune import TUNE_JSON, TUNE_TRIALS_CSV, TunePlan, TuneSpace, summary_lines, tune, validate_tune
+from sim_harness.studies.envelope import lower_bound
+from sim_harness.studies.tune import (CONFIRM_SEED_KEY, TUNE_JSON, TUNE_TRIALS_CSV, Candidate, TunePlan, TuneSpace,
+                                      _indistinguishable, summary_lines, tune, validate_tune)
 import test_sweep_double as double
 from test_sweep_double import NOMINAL, fake_trial
 
@@ -147,6 +149,7 @@ def test_that_a_window_under_target_stops_the_ladder_and_says_where_the_best_was
     assert not res.met_target and res.ladder_mps[0] == 1.0 and res.best.censored == "never"
     text = "\n".join(summary_lines(res))
     assert "nothing met the target" in text and "is inside the ladder" in text and "not reached (best" in text
+    assert "one-sided 95 % lower bound" in text
 
 
 def test_that_tied_candidates_print_a_tie_not_a_zero_margin() -> None:
@@ -174,3 +177,73 @@ def test_that_a_tune_without_a_limit_writes_valid_json(tmp_path: Path) -> None:
                out_dir=tmp_path / "t")
     json.loads((tmp_path / "t" / TUNE_JSON).read_text(), parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
     assert res.as_dict()["confirmation"]["speed_mps"] is None
+
+
+def _confirmation_fails_one_in_five(spec):  # type: ignore[no-untyped-def]
+    out = fake_trial(spec)
+    if spec.point.seed_key == (CONFIRM_SEED_KEY,) and spec.trial_index % 5 == 0:
+        return type(out)("detached", "demand above adhesion", {})
+    return out
+
+
+def test_that_the_fresh_confirmation_decides_whether_the_target_is_met() -> None:
+    res = tune(_plan(), jobs=1, trial_fn=_confirmation_fails_one_in_five, progress=False)
+    # The search's own draws put a limit at 90 %; 24/30 on fresh draws cannot show 90 %.
+    assert res.search_met and (res.confirm_perched, res.confirm_n) == (24, 30)
+    assert res.confirm_lower_bound == pytest.approx(lower_bound(24, 30)) and res.confirm_lower_bound < 0.9
+    assert not res.met_target
+    text = "\n".join(summary_lines(res))
+    assert "does not uphold the search" in text and "best, unconfirmed" in text and "the target is met" not in text
+
+
+def test_that_an_upheld_confirmation_meets_the_target_at_the_low_end_of_the_interval() -> None:
+    res = tune(_plan(), jobs=1, trial_fn=fake_trial, progress=False)
+    assert res.met_target and res.confirm_perched == res.confirm_n == 30
+    assert res.confirm_lower_bound >= 0.9  # 30/30: 0.905
+    assert res.confirm_speed_mps <= res.v_target_ci_mps[0] + 1e-9 < res.best.v_target_mps
+    assert "the target is met" in "\n".join(summary_lines(res))
+
+
+def test_that_each_stage_draws_afresh_while_its_candidates_share_the_draws() -> None:
+    res = tune(_plan(), jobs=1, trial_fn=fake_trial, progress=False)
+    stages = {c.stage for c in res.candidates}
+    assert len(stages) >= 2
+    # The same ladder speed and trial index in two stages: different scatter draws.
+    by_key: dict[tuple, set] = {}
+    for r in res.rows:
+        by_key.setdefault((r["v_nominal_mps"], r["trial_index"]), set()).add(r["adhesion_N"])
+    assert max(len(v) for v in by_key.values()) >= len(stages)
+
+
+def test_that_an_optimum_on_a_search_bound_is_flagged() -> None:
+    # The double's optimum is kp 0.1: a range starting at 0.2 puts the best on its lower bound.
+    res = tune(_plan(space=TuneSpace(kp=(0.2, 0.4))), jobs=1, trial_fn=fake_trial, progress=False)
+    assert res.best.kp == 0.2 and res.on_bound == ("kp at its lower bound 0.2",)
+    assert any("optimum on a search bound: kp at its lower bound 0.2" in n for n in res.notes)
+
+
+def _cand(kp: float) -> Candidate:
+    return Candidate(kp, 1.5, 1.0, None, 0, 2.0, "", 0, 0, peak_mps=1.0, peak_rate=1.0)
+
+
+def _stage_rows(perched: list[bool]) -> list[dict]:
+    return [dict(v_nominal_mps=1.0 + 0.5 * (i // 10), trial_index=i % 10,
+                 outcome="perched" if p else "detached") for i, p in enumerate(perched)]
+
+
+def test_that_only_candidates_the_paired_holm_test_separates_leave_the_indistinguishable_set() -> None:
+    best, close, far, farther = _cand(0.1), _cand(0.2), _cand(0.3), _cand(0.4)
+    base = [True] * 30
+    rows = {best.gains(): _stage_rows(base),
+            close.gains(): _stage_rows([i % 10 != 0 for i in range(30)]),  # 3 discordant: p = 0.125
+            far.gains(): _stage_rows([i % 3 != 0 for i in range(30)]),  # 10 discordant: p ~ 0.001
+            farther.gains(): _stage_rows([i % 2 != 0 for i in range(30)])}  # 15: p ~ 3e-5
+    same = _indistinguishable([best, close, far, farther], rows)
+    assert same == [best, close]
+    # Holm's step-down: 5 discordant draws (p = 0.031) are separated once the three smaller
+    # p-values fall (threshold 0.05 / 1; Bonferroni's 0.05 / 4 would keep it) ...
+    five, five_too = _cand(0.25), _cand(0.35)
+    rows[five.gains()] = rows[five_too.gains()] = _stage_rows([i % 6 != 0 for i in range(30)])
+    assert five not in _indistinguishable([best, five, far, farther], rows)
+    # ... but two of them alone are kept (0.031 > 0.05 / 2), where an unadjusted test drops both.
+    assert _indistinguishable([best, five, five_too], rows) == [best, five, five_too]
