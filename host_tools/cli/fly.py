@@ -9,10 +9,12 @@ duration), and a value it does not take shows in the read-back (exit 2).
 `--takeoff H` first climbs to H metres and holds it with the firmware's
 high-level commander (a positioning deck is required, else one line, exit 2).
 
-Exit status: 0 perched (also over a lossy or slow link: dropped and late rows
-are counted in the summary line and the recording), 1 not perched (abort,
-timeout) or link lost, 2 bad input or the app refusing the params or the
-start, 130 Ctrl-C.
+Exit status: 0 perched with every param restored (also over a lossy or slow
+link: dropped and late rows are counted in the summary line and the
+recording), 1 not perched (abort, timeout), link lost, a log block the vehicle
+refused, or any param left changed (each named with the value it holds), 2 bad
+input or the app refusing the params or the start, 130 Ctrl-C (the outcome is
+written to the recording even after a second Ctrl-C).
 """
 
 from __future__ import annotations
@@ -158,4 +160,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{outcome.summary()}; recording {out}")
     if outcome.result == "refused":
         raise UsageError("the app refused the params (abort reason 'input'): check them against its ranges")
+    if outcome.left_changed:
+        print("flipflap fly: error: params left changed on the vehicle: "
+              + ", ".join(f"{n} = {v} (was {w})" for n, v, w in outcome.left_changed), file=sys.stderr)
+        return 1
     return 0 if outcome.result == "perched" else 1

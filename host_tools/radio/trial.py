@@ -74,6 +74,10 @@ POSITIONING_DECKS = ("deck.bcFlow", "deck.bcFlow2", "deck.bcLoco", "deck.bcLight
 TAKEOFF_RATE_MPS = 0.4        # climb speed asked of the high-level commander
 
 
+class LogBlockError(LinkError):
+    """The vehicle answered a log-block create with an error (cflib's error_cb): the link works."""
+
+
 @dataclass(frozen=True)
 class Timeouts:
     """How long to wait for the vehicle [s]. Tests shorten them."""
@@ -130,6 +134,8 @@ class TrialOutcome:
     stalls: int = 0             # times the rows stopped while the vehicle still answered
     latency_ms: float | None = None  # cflib's round-trip latency (p95), the largest seen
     vehicle_drops: int = 0      # log packets the vehicle said it dropped (its console warning, per block)
+    # (param, value the vehicle was last heard to hold, value before the trial) of each not restored
+    left_changed: tuple[tuple[str, str, str], ...] = ()
 
     def to_meta(self) -> dict[str, Any]:
         return {
@@ -139,6 +145,7 @@ class TrialOutcome:
             "late": self.late, "stalls": self.stalls, "latency_ms": self.latency_ms,
             "vehicle_drops": self.vehicle_drops,
             "restored": list(self.restored), "not_restored": list(self.not_restored),
+            "left_changed": {n: {"holds": v, "was": w} for n, v, w in self.left_changed},
         }
 
     def summary(self) -> str:
@@ -152,7 +159,9 @@ class TrialOutcome:
             line += f", {self.stalls} log stall{'s' if self.stalls > 1 else ''}"
         if self.latency_ms is not None and self.latency_ms >= LATE_AFTER_MS:
             line += f", link latency up to {self.latency_ms:.0f} ms"
-        if self.not_restored:
+        if self.left_changed:
+            line += "; NOT restored: " + ", ".join(f"{n} = {v} (was {w})" for n, v, w in self.left_changed)
+        elif self.not_restored:
             line += f"; NOT restored: {', '.join(self.not_restored)}"
         return line
 
@@ -170,6 +179,9 @@ class _BlockCount:
             self.first_ms = t_ms
         elif t_ms > self.last_ms:
             self.dropped += max(0, round((t_ms - self.last_ms) / LOG_PERIOD_MS) - 1)
+        elif t_ms < self.last_ms and self.dropped:
+            # A row from inside a gap already counted as dropped: it was late, not lost.
+            self.dropped -= 1
         self.last_ms = max(self.last_ms, t_ms)
         self.delays_ms.append(arrival_ms - t_ms)
         self.rows += 1
@@ -429,8 +441,9 @@ class Trial:
         for lc in self.configs:
             lc.start()
         if not started.wait(self.req.timeouts.log_start_s) or errors:
-            raise LinkError(f"{self.link.uri}: "
-                            + (errors[0] if errors else f"log blocks not started within {self.req.timeouts.log_start_s:g} s"))
+            if errors:  # the vehicle answered, refusing: not a lost link
+                raise LogBlockError(f"{self.link.uri}: the vehicle refused {errors[0]}")
+            raise LinkError(f"{self.link.uri}: log blocks not started within {self.req.timeouts.log_start_s:g} s")
         # One row from every block before go, so the recording holds the state at the start.
         deadline = time.monotonic() + self.req.timeouts.log_start_s
         while len(stream.counts) < len(self.configs):
@@ -691,6 +704,8 @@ class Trial:
             impact_t_s=None if impact is None or start is None else round(impact - start, 3),
             duration_s=0.0 if start is None or end is None else round(end - start, 3),
             rows=rows, restored=tuple(restored), not_restored=tuple(not_restored),
+            left_changed=tuple((n, f"{self._held(n, self.written.get(n, math.nan)):g}", self.original.get(n, "?"))
+                               for n in not_restored),
             dropped=dropped, late=late, stalls=self.stalls,
             vehicle_drops=max((int(m.group(1)) for c in self.console if (m := _VEHICLE_DROPS.search(c))), default=0),
             latency_ms=None if self.link.max_latency_ms is None else round(self.link.max_latency_ms, 1),
@@ -717,21 +732,28 @@ class Trial:
             result = self.follow()
         except KeyboardInterrupt as exc:
             failure = exc
+        except LogBlockError as exc:
+            result, failure = "log_error", exc
         except LinkError as exc:
             result, failure = "link_lost", exc
         except BaseException as exc:
             result, failure = "error", exc
-        with _sigint_deferred():  # a second Ctrl-C must cut neither the stop nor the restore short
+        # A second Ctrl-C must cut neither the stop, nor the restore, nor the outcome's writing short.
+        deferred = _sigint_deferred()
+        with deferred:
             if failure is not None or result == "timeout":
                 self.stop_motors_now()
             else:
                 self.end_hover()
             restored, not_restored = self._finish()
-        out = self.outcome(result, restored, not_restored)
-        if self.writer is not None:
-            blocks = {} if self.stream is None else {b: s.to_meta() for b, s in self.stream.block_stats().items()}
-            self.writer.update_meta(outcome=out.to_meta(), block_delivery=blocks, stops_sent=self.stops_sent)
-            self.writer.close()
+            out = self.outcome(result, restored, not_restored)
+            if self.writer is not None:
+                blocks = {} if self.stream is None else {b: s.to_meta() for b, s in self.stream.block_stats().items()}
+                self.writer.update_meta(outcome=out.to_meta(), block_delivery=blocks, stops_sent=self.stops_sent,
+                                        interrupted_during_cleanup=deferred.hit)
+                self.writer.close()
+        if deferred.hit and failure is None:
+            failure = KeyboardInterrupt()
         if failure is not None:
             # The caller reports the outcome beside the error (rows kept, params not restored).
             failure.trial_outcome = out  # type: ignore[attr-defined]
@@ -773,22 +795,23 @@ def _as_float(value: str | float) -> float:
 
 
 class _sigint_deferred:
-    """A second Ctrl-C during the cleanup must not leave params changed: hold it until the end."""
+    """A Ctrl-C during the cleanup must not leave params changed nor the outcome unwritten: it is
+    noted (`hit`) and the caller raises it once both are done."""
+
+    def __init__(self) -> None:
+        self._old: Any = None
+        self.hit = False
 
     def __enter__(self) -> None:
-        self._old = None
-        self._hit = False
         if threading.current_thread() is threading.main_thread():
             self._old = signal.signal(signal.SIGINT, self._note)
 
     def _note(self, *_: object) -> None:
-        self._hit = True
+        self.hit = True
 
     def __exit__(self, *exc: object) -> None:
         if self._old is not None:
             signal.signal(signal.SIGINT, self._old)
-        if self._hit:
-            raise KeyboardInterrupt
 
 
 def run_trial(req: TrialRequest, out_dir: Path) -> TrialOutcome:

@@ -114,6 +114,11 @@ class FakeOptions:
     refuse_start: str | None = None       # on go = 1: print "start refused: <this>", reset go, stay idle
     initial: dict[str, float] = field(default_factory=dict)  # app params at power-on, over the defaults
     whole_set_check: bool = True          # the app's check of the whole set, else no check at all
+    # The check after every single write, as if the app's 10 ms tick fell between any two: the
+    # strictest timing the host cannot rule out (paramorder's claim: every prefix is valid).
+    check_every_write: bool = False
+    refuse_after_end: tuple[str, ...] = ()  # writes to these after an end are put back (a restore refused)
+    log_create_error: int | None = None   # errno the vehicle answers every log-block create with
     end_hold_s: float = QUICK_END_HOLD_S  # after an end: go ignored, then the tumble check restored
     request_delay_s: float = 0.0          # each host packet handled this long after the previous one
     latency_s: float = 0.0                # every packet to the host leaves this late (transmit queue)
@@ -413,12 +418,19 @@ class FakeCrazyflie:
             with self.lock:
                 self.actions.append(("param_write", name, value))
             self._impaired = True
+            before = self.params[name]
             self.params[name] = value
             self._send(PORT_PARAM, 2, data)
             if name == "flipflap.go" and not (self.opt.go_zero_lost and int(value) == 0):
                 self._go_changed(int(value))
+            elif name in self.opt.refuse_after_end and self._end_t_s is not None:
+                self.console(f"param {name} locked after the maneuver, kept {before:g}\n")
+                self._set_param_by_app(name, before)
             elif name.startswith(names.APP_GROUP + "."):
                 self._dirty = True  # checked at the app's next tick (flipflapParamsTakeDirty)
+                if self.opt.check_every_write and self.opt.app:
+                    self._dirty = False
+                    self._check_whole_set()
         elif channel == PARAM_MISC_CHANNEL and len(data) >= 3 and data[0] in (MISC_GET_EXTENDED_TYPE,
                                                                                MISC_GET_EXTENDED_TYPE_V2):
             ident = struct.unpack("<H", data[1:3])[0]
@@ -441,6 +453,8 @@ class FakeCrazyflie:
                    struct.pack("<BH", MISC_VALUE_UPDATED, ident) + self._param_value_bytes(ident))
 
     def console(self, text: str) -> None:
+        with self.lock:
+            self.actions.append(("console", text))
         if self.opt.console_cut is not None:
             text = text[:self.opt.console_cut]  # consolePutchar drops while a send is pending
         raw = text.encode()
@@ -517,6 +531,8 @@ class FakeCrazyflie:
     def _block_add(self, bid: int, items: bytes, create: bool) -> int:
         if create and bid in self._blocks:
             return errno.EEXIST
+        if create and self.opt.log_create_error is not None:
+            return self.opt.log_create_error
         if not create and bid not in self._blocks:
             return errno.ENOENT
         new = []

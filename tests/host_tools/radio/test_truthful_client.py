@@ -1,0 +1,115 @@
+"""The radio client tells what happened: params left changed, a late Ctrl-C, refused log blocks,
+reordered rows and the restore's order, each against the fake Crazyflie."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import signal
+
+import pytest
+from conftest import TRIAL_PARAMS, originals_back, request
+
+from host_tools.cli.commands import main
+from host_tools.radio.trial import LogBlockError, Trial, _BlockCount, run_trial
+from test_cmd_fly import fly_args
+
+
+def test_that_a_restore_write_the_vehicle_puts_back_is_exit_1_naming_the_param_and_its_value(
+        make_fake, tmp_path, capsys) -> None:
+    fake = make_fake(refuse_after_end=("flipflap.kd",))
+    assert main(fly_args(fake.uri, tmp_path / "rec")) == 1
+    captured = capsys.readouterr()
+    assert captured.out.startswith("perched:")
+    assert "params left changed on the vehicle: flipflap.kd = 1.2 (was 1.5)" in captured.err
+    meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]["outcome"]
+    assert meta["not_restored"] == ["flipflap.kd"] and meta["left_changed"]["flipflap.kd"]["holds"] == "1.2"
+    assert fake.params["flipflap.kd"] == pytest.approx(1.2)  # what the client says is what the vehicle holds
+
+
+def test_that_a_restore_keeps_every_intermediate_set_valid_when_each_write_is_judged_alone(
+        make_fake, tmp_path) -> None:
+    # From (armDelay 1.5, duration 2.0) to (0.4, 0.5) and back: written in the requested order, the
+    # restore's first write (armDelay 1.5 beside duration 0.5) is a set the app refuses.
+    fake = make_fake(check_every_write=True, initial={"flipflap.armDelay": 1.5, "flipflap.duration": 2.0})
+    params = {"flipflap.strategy": 1.0, "flipflap.armDelay": 0.4, "flipflap.duration": 0.5,
+              "flipflap.pitch": 25.0, "flipflap.thrust": 0.43, "flipflap.kd": 1.2}
+    req = request(fake)
+    req = type(req)(**{**req.__dict__, "params": params})
+    out = run_trial(req, tmp_path / "rec")
+    assert out.result == "perched" and out.not_restored == ()
+    writes = [a for a in fake.actions_copy() if a[0] == "param_write" and a[1] != "flipflap.go"]
+    state = dict(fake.initial_params)
+    for _, name, value in writes:
+        state[name] = value
+        assert state["flipflap.armDelay"] < state["flipflap.duration"], writes
+    assert not [a for a in fake.actions_copy() if a[0] == "console" and "params refused" in a[1]]
+    originals_back(fake)
+
+
+def test_that_a_second_ctrl_c_during_the_cleanup_still_writes_the_outcome(make_fake, tmp_path, monkeypatch) -> None:
+    def interrupt(phase: str) -> None:
+        if phase == "flip":
+            os.kill(os.getpid(), signal.SIGINT)
+
+    restore = Trial.restore
+
+    def restore_interrupted(self):  # type: ignore[no-untyped-def]
+        os.kill(os.getpid(), signal.SIGINT)  # the user presses Ctrl-C again while params go back
+        return restore(self)
+
+    monkeypatch.setattr(Trial, "restore", restore_interrupted)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        fake = make_fake(on_phase=interrupt, never_finish=True)
+        with pytest.raises(KeyboardInterrupt) as err:
+            run_trial(request(fake), tmp_path / "rec")
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert err.value.trial_outcome.result == "interrupted"
+    meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
+    assert meta["outcome"]["result"] == "interrupted" and meta["interrupted_during_cleanup"] is True
+    originals_back(fake)
+
+
+def test_that_a_ctrl_c_during_the_cleanup_of_a_perch_keeps_the_perch_and_exits_130(
+        make_fake, tmp_path, monkeypatch, capsys) -> None:
+    restore = Trial.restore
+
+    def restore_interrupted(self):  # type: ignore[no-untyped-def]
+        os.kill(os.getpid(), signal.SIGINT)
+        return restore(self)
+
+    monkeypatch.setattr(Trial, "restore", restore_interrupted)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        fake = make_fake()
+        assert main(fly_args(fake.uri, tmp_path / "rec")) == 130
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert "perched" in capsys.readouterr().err
+    meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
+    assert meta["outcome"]["result"] == "perched" and meta["outcome"]["not_restored"] == []
+
+
+def test_that_a_refused_log_block_is_reported_as_such_not_as_a_lost_link(make_fake, tmp_path, capsys) -> None:
+    fake = make_fake(log_create_error=errno.ENOMEM)
+    with pytest.raises(LogBlockError, match=r"the vehicle refused log block log0: .*memory") as err:
+        run_trial(request(fake), tmp_path / "rec")
+    assert err.value.trial_outcome.result == "log_error"
+    assert set(err.value.trial_outcome.restored) == set(TRIAL_PARAMS)
+    assert main(fly_args(make_fake(log_create_error=errno.ENOMEM).uri, tmp_path / "rec2")) == 1
+    assert "the vehicle refused log block" in capsys.readouterr().err
+
+
+def test_that_a_reordered_row_is_late_not_dropped() -> None:
+    count = _BlockCount()
+    for t_ms, arrival_ms in ((0, 0), (10, 10), (30, 30), (20, 140), (40, 140)):
+        count.add(t_ms, arrival_ms)
+    stats = count.stats()
+    assert (stats.rows, stats.dropped, stats.late) == (5, 0, 1)
+    lost = _BlockCount()
+    for t_ms in (0, 10, 30, 40):
+        lost.add(t_ms, t_ms)
+    assert lost.stats().dropped == 1
