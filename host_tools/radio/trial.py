@@ -66,6 +66,9 @@ _VEHICLE_DROPS = re.compile(r"LOG packets drop detected \((\d+) packets lost\)")
 # log.c drops every block after 1 s without a host packet (a stalled host): rows missing this long
 # while the vehicle answers may mean that, so the blocks are created again (EEXIST just restarts one).
 RELOG_AFTER_S = 1.0
+# After impact the app flies on its own (flipflap_app.c): an outage there is waited out, never
+# answered by a stop once the link is back; only the maneuver's own timeouts end the wait.
+AUTONOMOUS_PHASES = ("impact", "flip", "flap")
 STOP_REPEAT_S = 0.05          # one stop setpoint per 50 ms until the app's phase shows the end
 GO_RETRY_S = 3.0              # the app ignores go for 2.5 s after an end (FLIPFLAP_APP_END_HOLD_MS)
 # Decks that give the estimator a position the high-level commander can hold (deck.* params of
@@ -136,6 +139,7 @@ class TrialOutcome:
     vehicle_drops: int = 0      # log packets the vehicle said it dropped (its console warning, per block)
     # (param, value the vehicle was last heard to hold, value before the trial) of each not restored
     left_changed: tuple[tuple[str, str, str], ...] = ()
+    outages: int = 0            # link outages waited out while the app flew on its own
 
     def to_meta(self) -> dict[str, Any]:
         return {
@@ -143,7 +147,7 @@ class TrialOutcome:
             "phases": list(self.phases), "impact_t_s": self.impact_t_s,
             "duration_s": self.duration_s, "rows": self.rows, "dropped": self.dropped,
             "late": self.late, "stalls": self.stalls, "latency_ms": self.latency_ms,
-            "vehicle_drops": self.vehicle_drops,
+            "vehicle_drops": self.vehicle_drops, "outages": self.outages,
             "restored": list(self.restored), "not_restored": list(self.not_restored),
             "left_changed": {n: {"holds": v, "was": w} for n, v, w in self.left_changed},
         }
@@ -157,6 +161,8 @@ class TrialOutcome:
             line += f" ({self.dropped} dropped, {self.late} late)"
         if self.stalls:
             line += f", {self.stalls} log stall{'s' if self.stalls > 1 else ''}"
+        if self.outages:
+            line += f", {self.outages} link outage{'s' if self.outages > 1 else ''} waited out"
         if self.latency_ms is not None and self.latency_ms >= LATE_AFTER_MS:
             line += f", link latency up to {self.latency_ms:.0f} ms"
         if self.left_changed:
@@ -273,6 +279,7 @@ class Trial:
         self.start_refused = False  # go was reset with nothing started: no maneuver of ours flies
         self.hovering = False  # this command took off and nothing has ended the hover
         self.stalls = 0
+        self.outages = 0  # link outages waited out in an autonomous phase
         self.stops_sent = 0
 
     # -- checks -----------------------------------------------------------------------------
@@ -628,6 +635,7 @@ class Trial:
         next_start_check = t_go + self.req.timeouts.start_s
         stalled = False
         relogged_s = 0.0
+        outage_since: float | None = None
         while True:
             self._check_stream()
             self._drain_changes()
@@ -641,7 +649,21 @@ class Trial:
                 if self._start_ignored(go_retry_until):
                     t_end = time.monotonic() + timeout_s
                 next_start_check = time.monotonic() + self.req.timeouts.start_s
-            self._quiet_check()
+            try:
+                self._quiet_check()
+            except LinkError as exc:
+                if stream.phase not in AUTONOMOUS_PHASES:
+                    raise
+                # The app flies this phase on its own: a stop when the link returns would cut a
+                # maneuver that may perch. Wait for the link, or for the maneuver's timeouts.
+                if outage_since is None:
+                    outage_since = time.monotonic()
+                    self.outages += 1
+                    self._event("link_outage", {"phase": stream.phase, "why": str(exc)})
+            else:
+                if outage_since is not None:
+                    self._event("link_back", {"after_s": round(time.monotonic() - outage_since, 3)})
+                    outage_since = None
             if silent_s > self.req.timeouts.silence_s and not stalled:
                 # Rows stopped but the vehicle answers: a slow or lossy link, or a slow host. Go on.
                 stalled = True
@@ -654,6 +676,9 @@ class Trial:
                 self._event("log_restart", {"silent_s": round(silent_s, 3), "rows": stream.rows})
                 self.restart_logging()
             if time.monotonic() > t_end:
+                if outage_since is not None:
+                    raise LinkError(f"{self.link.uri}: link lost in {stream.phase} and not back within the "
+                                    f"maneuver's {timeout_s:g} s")
                 return "timeout"
             time.sleep(0.01)
 
@@ -706,7 +731,7 @@ class Trial:
             rows=rows, restored=tuple(restored), not_restored=tuple(not_restored),
             left_changed=tuple((n, f"{self._held(n, self.written.get(n, math.nan)):g}", self.original.get(n, "?"))
                                for n in not_restored),
-            dropped=dropped, late=late, stalls=self.stalls,
+            dropped=dropped, late=late, stalls=self.stalls, outages=self.outages,
             vehicle_drops=max((int(m.group(1)) for c in self.console if (m := _VEHICLE_DROPS.search(c))), default=0),
             latency_ms=None if self.link.max_latency_ms is None else round(self.link.max_latency_ms, 1),
         )

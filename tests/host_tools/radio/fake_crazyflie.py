@@ -119,6 +119,9 @@ class FakeOptions:
     check_every_write: bool = False
     refuse_after_end: tuple[str, ...] = ()  # writes to these after an end are put back (a restore refused)
     log_create_error: int | None = None   # errno the vehicle answers every log-block create with
+    # (phase, length [s]): from entering that phase nothing goes either way for `length`, while
+    # the app flies on (a radio outage: out of range, a shadowed antenna)
+    outage_on_phase: tuple[str, float] | None = None
     end_hold_s: float = QUICK_END_HOLD_S  # after an end: go ignored, then the tumble check restored
     request_delay_s: float = 0.0          # each host packet handled this long after the previous one
     latency_s: float = 0.0                # every packet to the host leaves this late (transmit queue)
@@ -215,6 +218,7 @@ class FakeCrazyflie:
         self._phase_t_s = 0.0
         self.impact_tick = 0
         self._silent = False
+        self._outage_until_s: float | None = None
         self._tumble_saved: float | None = None
         self._end_t_s: float | None = None
 
@@ -632,6 +636,12 @@ class FakeCrazyflie:
     def _set_phase(self, phase: str) -> None:
         self.phase = phase
         self._phase_t_s = self.now_s()
+        outage = self.opt.outage_on_phase
+        if outage is not None and outage[0] == phase and not self._silent:
+            with self.lock:
+                self.actions.append(("outage", phase))
+            self._outage_until_s = self.now_s() + outage[1]
+            self._silent = True
         if phase in ("perched", "abort"):
             self._end_t_s = self.now_s()
             self._set_param_by_app("flipflap.go", 0)
@@ -642,6 +652,11 @@ class FakeCrazyflie:
 
     def _step_app(self) -> None:
         now = self.now_s()
+        if self._outage_until_s is not None and now >= self._outage_until_s:
+            self._outage_until_s = None
+            self._silent = False
+            with self.lock:
+                self.actions.append(("outage_end", self.phase))
         if now >= self._next_app_tick_s:
             self._next_app_tick_s = now + APP_TICK_S
             if self._dirty and self.opt.app:

@@ -127,7 +127,7 @@ def test_that_a_refused_start_is_one_usage_error_with_the_apps_reason(make_fake,
 
 def test_that_a_lost_link_keeps_every_received_row_and_says_what_was_not_restored(make_fake, tmp_path) -> None:
     fake = make_fake(silent_after_go_s=0.45)
-    with pytest.raises(LinkError, match="link lost: nothing from the vehicle for") as err:
+    with pytest.raises(LinkError, match="link lost") as err:
         run_trial(request(fake), tmp_path / "rec")
     got = err.value.trial_outcome
     assert got.result == "link_lost"

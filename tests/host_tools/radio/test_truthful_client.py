@@ -12,6 +12,7 @@ import pytest
 from conftest import TRIAL_PARAMS, originals_back, request
 
 from host_tools.cli.commands import main
+from host_tools.radio.link import LinkError
 from host_tools.radio.trial import LogBlockError, Trial, _BlockCount, run_trial
 from test_cmd_fly import fly_args
 
@@ -113,3 +114,23 @@ def test_that_a_reordered_row_is_late_not_dropped() -> None:
     for t_ms in (0, 10, 30, 40):
         lost.add(t_ms, t_ms)
     assert lost.stats().dropped == 1
+
+
+def test_that_an_outage_in_the_flap_is_waited_out_and_never_answered_by_a_stop(make_fake, tmp_path) -> None:
+    # The audit's case: 0.6 s without the radio in the flap once read "link lost" and sent a stop
+    # when the link came back, cutting a maneuver that perched.
+    fake = make_fake(outage_on_phase=("flap", 0.6))
+    out = run_trial(request(fake), tmp_path / "rec")
+    actions = fake.actions_copy()
+    assert ("outage", "flap") in actions and any(a[0] == "outage_end" for a in actions)
+    assert out.result == "perched" and out.outages == 1
+    assert not [a for a in actions if a[0] == "stop_setpoint" or a == ("param_write", "flipflap.go", 0)]
+    assert "1 link outage waited out" in out.summary()
+    originals_back(fake)
+
+
+def test_that_an_outage_before_impact_is_still_a_lost_link(make_fake, tmp_path) -> None:
+    fake = make_fake(outage_on_phase=("approach", 2.0))
+    with pytest.raises(LinkError) as err:
+        run_trial(request(fake), tmp_path / "rec")
+    assert err.value.trial_outcome.result == "link_lost" and err.value.trial_outcome.outages == 0
