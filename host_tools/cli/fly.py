@@ -11,8 +11,10 @@ high-level commander (a positioning deck is required, else one line, exit 2).
 
 Exit status: 0 perched with every param restored (also over a lossy or slow
 link: dropped and late rows are counted in the summary line and the
-recording), 1 not perched (abort, timeout), link lost, a log block the vehicle
-refused, or any param left changed (each named with the value it holds), 2 bad
+recording), 1 not perched (abort, timeout), link lost, the vehicle rebooted
+(its boot banner or a restarted log tick; the rows after it go to the
+recording's after_reboot/ folder), a log block the vehicle refused, or any
+param left changed (each named with the value it holds), 2 bad
 input or the app refusing the params or the start, 130 Ctrl-C (the outcome is
 written to the recording even after a second Ctrl-C).
 """

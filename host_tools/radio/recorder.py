@@ -24,6 +24,7 @@ class QueuedRecording:
         self._writer = RecordingWriter(folder, meta=meta, source=source)
         self._queue: queue.SimpleQueue[tuple[str, tuple, dict] | None] = queue.SimpleQueue()
         self.error: BaseException | None = None
+        self._blocks: dict[str, list[str]] = {}
         self._thread = threading.Thread(target=self._run, name="flipflap-recording", daemon=True)
         self._thread.start()
 
@@ -42,6 +43,11 @@ class QueuedRecording:
 
     def add_block(self, name: str, variables: Sequence[str]) -> None:
         self._writer.add_block(name, variables)  # before logging starts: no callback is waiting
+        self._blocks[name] = list(variables)
+
+    def blocks(self) -> dict[str, list[str]]:
+        """Every block added so far: name -> variables."""
+        return dict(self._blocks)
 
     def append(self, block: str, timestamp_ms: float, values: Sequence[float]) -> None:
         self._queue.put(("append", (block, timestamp_ms, values), {}))

@@ -40,11 +40,12 @@ from typing import Any, Callable, Mapping
 from host_tools import names
 from host_tools.errors import UsageError
 from host_tools.radio.link import LinkError, ParamAccess, RadioLink
-from host_tools.radio.logblocks import TickUnwrapper, split_into_blocks
+from host_tools.radio.logblocks import TICK_MODULUS_MS, TickUnwrapper, split_into_blocks
 from host_tools.radio.paramorder import write_order
 from host_tools.radio.recorder import QueuedRecording
 
 LOG_PERIOD_MS = 10  # 100 Hz, the fastest the radio logging runs
+AFTER_REBOOT_DIR = "after_reboot"  # sub-recording of the rows a rebooted vehicle sent
 TERMINAL_PHASES = ("perched", "abort")
 
 # Logged beside the app's own variables (names.FIRMWARE_LOGS spelling).
@@ -66,6 +67,11 @@ _VEHICLE_DROPS = re.compile(r"LOG packets drop detected \((\d+) packets lost\)")
 # log.c drops every block after 1 s without a host packet (a stalled host): rows missing this long
 # while the vehicle answers may mean that, so the blocks are created again (EEXIST just restarts one).
 RELOG_AFTER_S = 1.0
+# system.c:127 prints "<platform> is up and running!" at every boot.
+BOOT_BANNER = "is up and running!"
+# A block's tick this far behind its last (and not a 24-bit wrap) is a restarted clock: the CRTP
+# queue delivers each block in order, so only a reboot steps it back by more than a period or two.
+REBOOT_STEP_BACK_MS = 1000
 # After impact the app flies on its own (flipflap_app.c): an outage there is waited out, never
 # answered by a stop once the link is back; only the maneuver's own timeouts end the wait.
 AUTONOMOUS_PHASES = ("impact", "flip", "flap")
@@ -75,6 +81,10 @@ GO_RETRY_S = 3.0              # the app ignores go for 2.5 s after an end (FLIPF
 # crazyflie-firmware's deck drivers: flowdeck v1/v2, loco, lighthouse).
 POSITIONING_DECKS = ("deck.bcFlow", "deck.bcFlow2", "deck.bcLoco", "deck.bcLighthouse4")
 TAKEOFF_RATE_MPS = 0.4        # climb speed asked of the high-level commander
+
+
+class VehicleRebooted(LinkError):
+    """The vehicle restarted mid-trial (its boot banner, or a log tick that started again)."""
 
 
 class LogBlockError(LinkError):
@@ -221,12 +231,27 @@ class _Stream:
         self.changes: list[tuple[float, str, str]] = []  # (t_s, phase, abort reason)
         self.first_ms: dict[str, float] = {}              # block -> first timestamp
         self.last_ms = 0.0
+        self.last_raw: dict[str, int] = {}                # block -> last raw tick
+        self.reboot: str | None = None                    # what showed a reboot, once one did
+        self.reboot_phase = ""                            # the phase when it did
+        # Rows after a reboot: another time base, kept apart (written to their own recording).
+        self.after_reboot: list[tuple[str, float, list[Any]]] = []
 
     def on_data(self, block: str, variables: list[str], timestamp: int, data: Mapping[str, Any]) -> None:
         try:
             now = time.monotonic()
             with self.lock:
-                t_ms = float(self.unwrap.setdefault(block, TickUnwrapper())(int(timestamp)))
+                raw = int(timestamp)
+                last = self.last_raw.get(block)
+                self.last_raw[block] = raw
+                if (self.reboot is None and last is not None
+                        and REBOOT_STEP_BACK_MS < last - raw < TICK_MODULUS_MS // 2):
+                    self.note_reboot(f"log tick of {block} restarted ({last} ms, then {raw} ms)")
+                if self.reboot is not None:
+                    self.after_reboot.append((block, float(raw), [data[v] for v in variables]))
+                    self.last_rx = now
+                    return
+                t_ms = float(self.unwrap.setdefault(block, TickUnwrapper())(raw))
                 self.writer.append(block, t_ms, [data[v] for v in variables])
                 self.counts.setdefault(block, _BlockCount()).add(t_ms, now * 1000.0)
                 self.rows += 1
@@ -250,6 +275,11 @@ class _Stream:
         if phase != self.phase or reason != self.abort_reason:
             self.changes.append((t_ms / 1000.0, phase, reason))
             self.phase, self.abort_reason = phase, reason
+
+    def note_reboot(self, why: str) -> None:
+        """The first sign of a reboot (caller holds the lock)."""
+        if self.reboot is None:
+            self.reboot, self.reboot_phase = why, self.phase
 
     def totals(self) -> tuple[int, int]:
         with self.lock:
@@ -595,6 +625,10 @@ class Trial:
             self.writer.add_event(t_s, "console", {"text": line})
         self.phases_seen.extend(changes)
         self.console.extend(console)
+        banner = next((line for line in console if BOOT_BANNER in line), None)
+        if banner is not None:
+            with self.stream.lock:
+                self.stream.note_reboot(f"console: {banner.strip()!r}")
 
     def _console_reason(self, marks: tuple[str, ...]) -> str | None:
         """The newest console text holding one of `marks`, the unended tail included (it may arrive cut)."""
@@ -641,6 +675,11 @@ class Trial:
             self._drain_changes()
             with stream.lock:
                 silent_s = time.monotonic() - stream.last_rx
+                reboot, reboot_phase = stream.reboot, stream.reboot_phase
+            if reboot is not None:
+                self._event("reboot", {"phase": reboot_phase, "why": reboot})
+                raise VehicleRebooted(f"{self.link.uri}: the vehicle rebooted during the maneuver ({reboot}); "
+                                      f"the last phase it reported: {reboot_phase}")
             # A terminal phase counts only when reached after go (a perch left from the last trial does not).
             ended = self._ended_after_go()
             if ended:
@@ -759,6 +798,8 @@ class Trial:
             failure = exc
         except LogBlockError as exc:
             result, failure = "log_error", exc
+        except VehicleRebooted as exc:
+            result, failure = "rebooted", exc
         except LinkError as exc:
             result, failure = "link_lost", exc
         except BaseException as exc:
@@ -772,6 +813,7 @@ class Trial:
                 self.end_hover()
             restored, not_restored = self._finish()
             out = self.outcome(result, restored, not_restored)
+            self._write_after_reboot()
             if self.writer is not None:
                 blocks = {} if self.stream is None else {b: s.to_meta() for b, s in self.stream.block_stats().items()}
                 self.writer.update_meta(outcome=out.to_meta(), block_delivery=blocks, stops_sent=self.stops_sent,
@@ -784,6 +826,27 @@ class Trial:
             failure.trial_outcome = out  # type: ignore[attr-defined]
             raise failure
         return out
+
+    def _write_after_reboot(self) -> None:
+        """Rows the rebooted vehicle sent, in a recording of their own (AFTER_REBOOT_DIR): a new
+        clock from its boot, which the trial's own time base must not mix with."""
+        if self.stream is None or self.writer is None:
+            return
+        with self.stream.lock:
+            rows, reboot = list(self.stream.after_reboot), self.stream.reboot
+        if reboot is None:
+            return
+        self.writer.update_meta(reboot={"why": reboot, "phase": self.stream.reboot_phase,
+                                        "rows_after": len(rows), "after_reboot": AFTER_REBOOT_DIR})
+        after = QueuedRecording(self.out_dir / AFTER_REBOOT_DIR, meta={
+            "uri": self.link.uri, "reboot": reboot, "time_base": "vehicle tick since the reboot"}, source="fly")
+        try:
+            for bname, variables in self.writer.blocks().items():
+                after.add_block(bname, variables)
+            for bname, t_ms, values in rows:
+                after.append(bname, t_ms, values)
+        finally:
+            after.close()
 
     def _link_answers(self) -> bool:
         """Whether the vehicle still answers; a slow answer is not a lost link."""

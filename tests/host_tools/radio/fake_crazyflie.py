@@ -122,6 +122,9 @@ class FakeOptions:
     # (phase, length [s]): from entering that phase nothing goes either way for `length`, while
     # the app flies on (a radio outage: out of range, a shadowed antenna)
     outage_on_phase: tuple[str, float] | None = None
+    # On entering this phase the vehicle reboots: tick from 0, power-on params, no log blocks,
+    # idle, and the boot banner on the console (system.c:126-127).
+    reboot_on_phase: str | None = None
     end_hold_s: float = QUICK_END_HOLD_S  # after an end: go ignored, then the tumble check restored
     request_delay_s: float = 0.0          # each host packet handled this long after the previous one
     latency_s: float = 0.0                # every packet to the host leaves this late (transmit queue)
@@ -219,6 +222,7 @@ class FakeCrazyflie:
         self.impact_tick = 0
         self._silent = False
         self._outage_until_s: float | None = None
+        self._reboot_shift_ms = 0
         self._tumble_saved: float | None = None
         self._end_t_s: float | None = None
 
@@ -248,7 +252,21 @@ class FakeCrazyflie:
         return time.monotonic() - self._t0
 
     def tick_ms(self, at_s: float | None = None) -> int:
-        return (self.opt.boot_ms + int((self.now_s() if at_s is None else at_s) * 1000)) % (1 << 24)
+        return (self.opt.boot_ms - self._reboot_shift_ms
+                + int((self.now_s() if at_s is None else at_s) * 1000)) % (1 << 24)
+
+    def _reboot(self) -> None:
+        """A watchdog or brown-out reset: everything the firmware holds in RAM starts again."""
+        with self.lock:
+            self.actions.append(("reboot", self.phase))
+        self._reboot_shift_ms = self.opt.boot_ms + int(self.now_s() * 1000)
+        self.params.update(self.initial_params)
+        self._valid = {k: v for k, v in self.params.items() if k in self._valid}
+        self._blocks.clear()
+        self.phase, self.abort_reason, self.impact_tick = "idle", "none", 0
+        self._go_t_s = self._end_t_s = self._tumble_saved = None
+        self.console("----------------------------\n")
+        self.console("Crazyflie 2.0 is up and running!\n")
 
     # -- serving --------------------------------------------------------------
     def _serve(self) -> None:
@@ -636,6 +654,9 @@ class FakeCrazyflie:
     def _set_phase(self, phase: str) -> None:
         self.phase = phase
         self._phase_t_s = self.now_s()
+        if phase == self.opt.reboot_on_phase:
+            self._reboot()
+            return
         outage = self.opt.outage_on_phase
         if outage is not None and outage[0] == phase and not self._silent:
             with self.lock:

@@ -8,10 +8,13 @@ import json
 import os
 import signal
 
+import numpy as np
 import pytest
 from conftest import TRIAL_PARAMS, originals_back, request
 
 from host_tools.cli.commands import main
+from host_tools.logs.logio import read_log
+from host_tools.radio.logblocks import TICK_MODULUS_MS
 from host_tools.radio.link import LinkError
 from host_tools.radio.trial import LogBlockError, Trial, _BlockCount, run_trial
 from test_cmd_fly import fly_args
@@ -134,3 +137,38 @@ def test_that_an_outage_before_impact_is_still_a_lost_link(make_fake, tmp_path) 
     with pytest.raises(LinkError) as err:
         run_trial(request(fake), tmp_path / "rec")
     assert err.value.trial_outcome.result == "link_lost" and err.value.trial_outcome.outages == 0
+
+
+def test_that_a_reboot_in_the_flip_fails_the_trial_naming_it_and_keeps_its_rows_apart(
+        make_fake, tmp_path, capsys) -> None:
+    fake = make_fake(reboot_on_phase="flip")
+    assert main(fly_args(fake.uri, tmp_path / "rec")) == 1
+    err = capsys.readouterr().err
+    assert "the vehicle rebooted during the maneuver (" in err, err
+    assert "is up and running!" in err or "log tick" in err
+    assert "the last phase it reported: impact" in err or "the last phase it reported: flip" in err
+    rec = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
+    assert rec["outcome"]["result"] == "rebooted" and rec["reboot"]["after_reboot"] == "after_reboot"
+    log = read_log(tmp_path / "rec")
+    t, _ = log.signal("gyro.y")
+    assert np.all(np.diff(t) > 0)  # one time base: nothing from after the reboot mixed in
+    assert (tmp_path / "rec" / "after_reboot" / "flipflap.json").exists()
+    assert fake.params["flipflap.kd"] == pytest.approx(1.5)  # the restore still ran
+
+
+def test_that_a_log_tick_stepping_back_past_a_second_is_a_reboot() -> None:
+    from host_tools.radio.trial import _Stream
+
+    class Sink:
+        def append(self, *a: object) -> None:
+            self.rows = getattr(self, "rows", 0) + 1
+
+    stream = _Stream(Sink())
+    for tick in (500_000, 500_010, 500_020, 120, 130):
+        stream.on_data("log0", ["flipflap.phase"], tick, {"flipflap.phase": 3})
+    assert stream.error is None and stream.reboot == "log tick of log0 restarted (500020 ms, then 120 ms)"
+    assert stream.writer.rows == 3 and [r[1] for r in stream.after_reboot] == [120.0, 130.0]
+    wrap = _Stream(Sink())
+    for tick in (TICK_MODULUS_MS - 20, TICK_MODULUS_MS - 10, 0, 10):
+        wrap.on_data("log0", ["flipflap.phase"], tick, {"flipflap.phase": 3})
+    assert wrap.reboot is None and wrap.writer.rows == 4
