@@ -60,6 +60,8 @@ FLIGHT_LOGS: tuple[str, ...] = (
 PHASE_VARIABLES = ("flipflap.phase", "flipflap.abort")
 ALIGNED_VARIABLES = (*PHASE_VARIABLES, "gyro.y", "acc.x", "acc.y", "acc.z")
 
+# flipflap_params.c:170: "flipflap.<name> = <value> refused (<error>: outside the core's range), kept <value>"
+_REFUSED_PARAM = re.compile(r"flipflap\.(\w+) = \S+ refused")
 # A row later than this past its block's quickest delivery waited behind 10 others (log periods).
 LATE_AFTER_MS = 10 * LOG_PERIOD_MS
 # log.c prints this for the 1st, 101st, ... packet of a block its transmit queue could not take.
@@ -361,16 +363,40 @@ class Trial:
         self._verify_all(self.req.params)
 
     def _verify_all(self, wanted: Mapping[str, float]) -> None:
-        """One UsageError naming every param the vehicle does not hold as written."""
-        wrong: list[str] = []
+        """One UsageError naming every param the vehicle does not hold as written, led by the app's
+        own reason: the app rolls the whole set back on a refusal (flipflap_params.c), so params
+        valid by themselves come back too, and only its console line says which one it refused."""
+        wrong: dict[str, str] = {}
         for name, value in wanted.items():
             try:
                 self.params.verify(name, value)
             except UsageError as exc:
-                wrong.append(str(exc).removeprefix("param "))
-        if wrong:
+                wrong[name] = str(exc).removeprefix("param ")
+        if not wrong:
+            return
+        why = self._refusal_reason()
+        if why is None:
+            raise UsageError("param " + "; ".join(wrong.values()) + " (no reason from the app arrived on the console)")
+        named = _REFUSED_PARAM.match(why)
+        blamed = f"{names.APP_GROUP}.{named.group(1)}" if named else None
+        if blamed in wrong:
+            others = [n for n in wrong if n != blamed]
+            raise UsageError(f"the app refused the params: {why}; param {wrong[blamed]}"
+                             + (f"; put back with it (the app rolls the whole set back): {', '.join(others)}"
+                                if others else ""))
+        raise UsageError(f"the app refused the params: {why}; put back (the whole set is rolled back): "
+                         + ", ".join(wrong))
+
+    def _refusal_reason(self) -> str | None:
+        """The app's "... refused ..." console line, waited for up to one reply time: console text
+        travels apart from the param notifications and can come after them."""
+        deadline = time.monotonic() + self.req.timeouts.reply_s
+        while True:
+            self.console.extend(self.link.take_console_lines())
             why = self._console_reason(("refused",))
-            raise UsageError("param " + "; ".join(wrong) + (f" (the app: {why})" if why else ""))
+            if why is not None or time.monotonic() > deadline:
+                return why
+            time.sleep(0.02)
 
     def restore(self) -> tuple[list[str], list[str]]:
         """Write every changed param back in an order valid at every step, then verify each."""

@@ -493,7 +493,8 @@ class FakeCrazyflie:
         fields = {p.name: p.field for p in names.APP_PARAMS if p.field}
         kw = {fields[k]: v for k, v in current.items() if k in fields}
         kw["strategy"] = names.STRATEGIES[int(kw["strategy"])] if 0 <= int(kw["strategy"]) < 2 else "?"
-        ok = all(lo <= current[n] <= hi for n, (lo, hi) in self.opt.refuse.items())
+        out = [n for n, (lo, hi) in self.opt.refuse.items() if not lo <= current[n] <= hi]
+        ok = not out
         try:
             config_from_params(CoreParams(**kw))
         except (UsageError, ValueError, KeyError):
@@ -501,7 +502,12 @@ class FakeCrazyflie:
         if ok:
             self._valid = current
             return
-        self.console("params refused, kept the last valid set\n")
+        # flipflap_params.c:170 and :174, the two lines the app prints on a refusal
+        if out:
+            self.console(f"{out[0]} = {current[out[0]]:.3f} refused (range {self.opt.refuse[out[0]][0]:g}.."
+                         f"{self.opt.refuse[out[0]][1]:g}: outside the core's range), kept {self._valid[out[0]]:.3f}\n")
+        else:
+            self.console("params refused (a rule across fields), kept the last valid set\n")
         for name, value in self._valid.items():
             if current[name] != value:
                 self._set_param_by_app(name, value)

@@ -13,6 +13,7 @@ import pytest
 from conftest import TRIAL_PARAMS, originals_back, request
 
 from host_tools.cli.commands import main
+from host_tools.errors import UsageError
 from host_tools.logs.logio import read_log
 from host_tools.radio.logblocks import TICK_MODULUS_MS
 from host_tools.radio.link import LinkError
@@ -48,7 +49,7 @@ def test_that_a_restore_keeps_every_intermediate_set_valid_when_each_write_is_ju
     for _, name, value in writes:
         state[name] = value
         assert state["flipflap.armDelay"] < state["flipflap.duration"], writes
-    assert not [a for a in fake.actions_copy() if a[0] == "console" and "params refused" in a[1]]
+    assert not [a for a in fake.actions_copy() if a[0] == "console" and "refused" in a[1]]
     originals_back(fake)
 
 
@@ -172,3 +173,17 @@ def test_that_a_log_tick_stepping_back_past_a_second_is_a_reboot() -> None:
     for tick in (TICK_MODULUS_MS - 20, TICK_MODULUS_MS - 10, 0, 10):
         wrap.on_data("log0", ["flipflap.phase"], tick, {"flipflap.phase": 3})
     assert wrap.reboot is None and wrap.writer.rows == 4
+
+
+def test_that_a_refused_param_is_named_by_the_apps_reason_and_the_rolled_back_ones_apart(make_fake, tmp_path) -> None:
+    # The app rolls the whole set back: kd, thrust and duration come back too, valid by themselves.
+    fake = make_fake(refuse={"flipflap.pitch": (0, 20)})
+    with pytest.raises(UsageError) as err:
+        run_trial(request(fake), tmp_path / "rec")
+    text = str(err.value)
+    assert text.startswith("the app refused the params: flipflap.pitch = 25.000 refused (range 0..20")
+    assert "param flipflap.pitch: wrote 25, the vehicle holds 30" in text
+    assert "put back with it (the app rolls the whole set back): " in text
+    rolled = text.split("put back with it (the app rolls the whole set back): ")[1].split(", ")
+    assert "flipflap.kd" in rolled and "flipflap.pitch" not in rolled
+    originals_back(fake)
