@@ -90,7 +90,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"take off and hover at H m with the high-level commander first "
                              f"({TAKEOFF_RANGE_M[0]:g}..{TAKEOFF_RANGE_M[1]:g}; needs a positioning deck)")
     parser.add_argument("--connect-timeout", type=float, default=15.0, metavar="S",
-                        help="longest wait for the TOCs and param values at connect [s]")
+                        help="longest wait without any answer while connecting [s]; each answer restarts it "
+                             "(a slow link's TOCs take long), 20 times it in all")
     parser.add_argument("--toc-cache", default=None, metavar="DIR", help="cflib TOC cache folder (faster connects)")
     parser.add_argument("-o", "--out", required=True, metavar="DIR", help="recording folder to create")
 

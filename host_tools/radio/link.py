@@ -21,6 +21,7 @@ DEFAULT_URI = "radio://0/80/2M/E7E7E7E7E7"
 _PARAM_WRITE_CHANNEL = 2
 _PARAM_PORT = 2
 _FLOAT_CTYPES = ("float", "double", "FP16")
+CONNECT_CAP_FACTOR = 20  # connect's longest wait in all, in units of its no-answer timeout
 
 
 class LinkError(Exception):
@@ -71,15 +72,32 @@ class RadioLink:
 
         cf.connection_failed.add_callback(failed)
         cf.connection_lost.add_callback(failed)
+        # cflib fetches each TOC entry and param value with a round trip of its own: the firmware's
+        # hundreds of entries over a 200 ms link take minutes, a fixed bound cannot fit every link.
+        # So the wait is one of progress: every packet from the vehicle restarts it, and only
+        # `timeout_s` without any answer (or CONNECT_CAP_FACTOR times it in all) fails.
+        heard = [time.monotonic()]
+        on_packet = lambda _pk: heard.__setitem__(0, time.monotonic())  # noqa: E731
+        cf.packet_received.add_callback(on_packet)
+        start = time.monotonic()
         try:
             cf.open_link(uri)
-            if not done.wait(timeout_s):
-                raise LinkError(f"{uri}: no complete answer within {timeout_s:g} s (vehicle on, radio and URI right?)")
+            while not done.wait(0.05):
+                now = time.monotonic()
+                if now - heard[0] > timeout_s:
+                    raise LinkError(f"{uri}: no answer for {timeout_s:g} s while connecting "
+                                    f"(vehicle on, radio and URI right?)")
+                if now - start > CONNECT_CAP_FACTOR * timeout_s:
+                    raise LinkError(f"{uri}: the TOCs and param values did not arrive within "
+                                    f"{CONNECT_CAP_FACTOR * timeout_s:g} s ({CONNECT_CAP_FACTOR} x --connect-timeout; "
+                                    f"a --toc-cache folder makes later connects quick)")
             if failure:
                 raise LinkError(f"{uri}: {failure[0]}")
         except BaseException:
             cf.close_link()
             raise
+        finally:
+            cf.packet_received.remove_callback(on_packet)
         cf.connection_failed.remove_callback(failed)
         cf.connection_lost.remove_callback(failed)
         return RadioLink(cf, uri)

@@ -50,7 +50,7 @@ def test_that_no_vehicle_at_the_uri_is_a_link_error_within_the_timeout() -> None
     mute.bind(("127.0.0.1", 0))
     try:
         uri = f"udp://127.0.0.1:{mute.getsockname()[1]}"
-        with pytest.raises(LinkError, match="no complete answer within 0.5 s"):
+        with pytest.raises(LinkError, match="no answer for 0.5 s while connecting"):
             RadioLink.connect(uri, 0.5)
     finally:
         mute.close()

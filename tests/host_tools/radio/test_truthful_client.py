@@ -187,3 +187,14 @@ def test_that_a_refused_param_is_named_by_the_apps_reason_and_the_rolled_back_on
     rolled = text.split("put back with it (the app rolls the whole set back): ")[1].split(", ")
     assert "flipflap.kd" in rolled and "flipflap.pitch" not in rolled
     originals_back(fake)
+
+
+def test_that_fly_connects_and_perches_at_30_percent_log_loss_and_200_ms_latency_from_the_first_packet(
+        make_fake, tmp_path, capsys) -> None:
+    # The acceptance link, from the first packet: cflib's one round trip per TOC entry and param
+    # value takes longer than the fixed 15 s bound that connect once had.
+    fake = make_fake(impair_after_first_write=False, log_loss=0.3, latency_s=0.2, lifetime_s=150.0)
+    assert main(fly_args(fake.uri, tmp_path / "rec")) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("perched:") and "dropped" in out and "link latency up to" in out
+    assert fake.log_packets_dropped > 0
