@@ -308,6 +308,7 @@ class Trial:
         self.go_mark = 0  # phases_seen[go_mark:] happened after go
         self.console: list[str] = []
         self.go_sent = False
+        self._go_unacknowledged: dict[str, str] | None = None  # go's fields until the vehicle shows it took it
         self.start_refused = False  # go was reset with nothing started: no maneuver of ours flies
         self.hovering = False  # this command took off and nothing has ended the hover
         self.stalls = 0
@@ -646,6 +647,9 @@ class Trial:
             t_s = self.stream.last_ms / 1000.0
         for t, phase, reason in changes:
             fields = {"phase": phase} if reason == "none" else {"phase": phase, "abort": reason}
+            if self._go_unacknowledged is not None and phase != "idle":
+                self.writer.add_event(t, "go", {**self._go_unacknowledged, "acknowledged_by": f"phase {phase}"})
+                self._go_unacknowledged = None
             self.writer.add_event(t, "phase", fields)
         for line in console:  # stamped with the newest log row: the console carries no time
             self.writer.add_event(t_s, "console", {"text": line})
@@ -686,7 +690,11 @@ class Trial:
         self._drain_changes()
         self.go_mark = len(self.phases_seen)
         strategy = int(self.req.params.get("flipflap.strategy", -1))
-        self._event("go", {"strategy": names.STRATEGIES[strategy]} if 0 <= strategy < len(names.STRATEGIES) else {})
+        fields = {"strategy": names.STRATEGIES[strategy]} if 0 <= strategy < len(names.STRATEGIES) else {}
+        # "go_sent" carries the newest vehicle time heard, a link latency behind the vehicle; "go"
+        # waits for the vehicle's own acknowledgement: the first row of its maneuver (_drain_changes).
+        self._event("go_sent", fields)
+        self._go_unacknowledged = fields
         self.go_sent = True
         self.params.write("flipflap.go", 1)
         t_go = time.monotonic()

@@ -198,3 +198,15 @@ def test_that_fly_connects_and_perches_at_30_percent_log_loss_and_200_ms_latency
     out = capsys.readouterr().out
     assert out.startswith("perched:") and "dropped" in out and "link latency up to" in out
     assert fake.log_packets_dropped > 0
+
+
+def test_that_the_go_event_is_stamped_by_the_vehicles_first_row_of_the_maneuver(make_fake, tmp_path) -> None:
+    fake = make_fake(latency_s=0.15)
+    assert run_trial(request(fake), tmp_path / "rec").result == "perched"
+    events = read_log(tmp_path / "rec").events
+    sent = next(e for e in events if e.name == "go_sent")
+    go = next(e for e in events if e.name == "go")
+    approach = next(e for e in events if e.name == "phase" and e.fields["phase"] == "approach")
+    assert go.t_s == approach.t_s and go.fields["acknowledged_by"] == "phase approach"
+    # What the host had heard when it sent go lags the vehicle by the link's latency.
+    assert go.t_s - sent.t_s > 0.1
