@@ -32,6 +32,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("animate", "host_tools.cli.animate", "animate a recording or flight log (GIF/MP4), or draw its poses"),
     ("fly", "host_tools.cli.fly", "run a perching trial over the radio and record it"),
     ("flash", "host_tools.cli.flash", "flash a firmware image with cfloader"),
+    ("vehicle", "host_tools.cli.vehicle", "serve a rehearsal Crazyflie on loopback for fly, with link faults"),
     ("sim", "host_tools.cli.sim", "simulate one perching trial"),
     ("paper", "host_tools.cli.paper", "reproduce the paper's modelling results"),
     ("model", "host_tools.cli.model", "evaluate the simplified model (zero-ke state)"),

@@ -13,7 +13,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from fake_crazyflie import APP_PARAM_DEFAULTS, FakeCrazyflie, FakeOptions  # noqa: E402
+from sim_harness.vehicle.crtp import APP_PARAM_DEFAULTS, RehearsalVehicle, VehicleOptions  # noqa: E402
 
 from host_tools import names  # noqa: E402
 from host_tools.radio.trial import Timeouts, TrialRequest  # noqa: E402
@@ -50,11 +50,11 @@ def originals_back(fake, wait_s: float = 0.0) -> None:
 
 
 @pytest.fixture
-def make_fake() -> Iterator[Callable[..., FakeCrazyflie]]:
-    fakes: list[FakeCrazyflie] = []
+def make_fake() -> Iterator[Callable[..., RehearsalVehicle]]:
+    fakes: list[RehearsalVehicle] = []
 
-    def make(**kw: object) -> FakeCrazyflie:
-        fake = FakeCrazyflie(FakeOptions(**kw))  # type: ignore[arg-type]
+    def make(**kw: object) -> RehearsalVehicle:
+        fake = RehearsalVehicle(VehicleOptions(**kw))  # type: ignore[arg-type]
         fakes.append(fake)
         return fake
 
@@ -86,11 +86,11 @@ def no_cflib_threads_left() -> Iterator[None]:
 
 @pytest.fixture(autouse=True)
 def only_radio_commands(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The real `flipflap` main(), with only fly and flash in its table.
+    """The real `flipflap` main(), with only fly, flash and vehicle in its table.
 
     cli.build_parser imports every command module; a module of another part
     that is mid-change must not fail these tests.
     """
     from host_tools.cli import commands as cli
 
-    monkeypatch.setattr(cli, "COMMANDS", tuple(c for c in cli.COMMANDS if c[0] in ("fly", "flash")))
+    monkeypatch.setattr(cli, "COMMANDS", tuple(c for c in cli.COMMANDS if c[0] in ("fly", "flash", "vehicle")))

@@ -11,7 +11,7 @@ import os
 
 import pytest
 from conftest import TEST_TIMEOUTS, csv_rows, originals_back, request
-from fake_crazyflie import END_HOLD_S
+from sim_harness.vehicle.crtp import END_HOLD_S
 
 from host_tools import names
 from host_tools.cli.commands import main

@@ -37,7 +37,7 @@ def test_that_the_fake_has_no_memories(make_fake) -> None:
 
 def test_that_the_fakes_starting_params_are_values_the_core_accepts() -> None:
     """A fake app holding values the real one would refuse would test the host against the impossible."""
-    from fake_crazyflie import APP_PARAM_DEFAULTS
+    from sim_harness.vehicle.crtp import APP_PARAM_DEFAULTS
     from host_tools import names
     from sim_harness.core.binding import CoreParams, config_from_params
 

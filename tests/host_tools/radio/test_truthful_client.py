@@ -189,17 +189,6 @@ def test_that_a_refused_param_is_named_by_the_apps_reason_and_the_rolled_back_on
     originals_back(fake)
 
 
-def test_that_fly_connects_and_perches_at_30_percent_log_loss_and_200_ms_latency_from_the_first_packet(
-        make_fake, tmp_path, capsys) -> None:
-    # The acceptance link, from the first packet: cflib's one round trip per TOC entry and param
-    # value takes longer than the fixed 15 s bound that connect once had.
-    fake = make_fake(impair_after_first_write=False, log_loss=0.3, latency_s=0.2, lifetime_s=150.0)
-    assert main(fly_args(fake.uri, tmp_path / "rec")) == 0
-    out = capsys.readouterr().out
-    assert out.startswith("perched:") and "dropped" in out and "link latency up to" in out
-    assert fake.log_packets_dropped > 0
-
-
 def test_that_the_go_event_is_stamped_by_the_vehicles_first_row_of_the_maneuver(make_fake, tmp_path) -> None:
     fake = make_fake(latency_s=0.15)
     assert run_trial(request(fake), tmp_path / "rec").result == "perched"

@@ -1,4 +1,8 @@
-"""A fake Crazyflie with the flipflap app, for stock cflib over its udp:// driver.
+"""The rehearsal vehicle's CRTP side: a Crazyflie with the flipflap app, for stock cflib over its udp:// driver.
+
+`flipflap vehicle` serves it for a user to rehearse `flipflap fly` against, and the radio
+tests drive it (one vehicle for both). The app behind it is a scripted phase machine
+(PHASE_PLAN_S), not yet the firmware layer flying a plant.
 
 It speaks enough CRTP (one packet per datagram, byte 0 the header
 `port << 4 | 3 << 2 | channel`) for cflib 0.1.x to connect, fetch both TOCs
@@ -6,7 +10,7 @@ It speaks enough CRTP (one packet per datagram, byte 0 the header
 app's phase machine on `flipflap.go = 1`: approach -> impact -> flip -> flap ->
 perched over about a second, or an abort where a test asks for one.
 
-The firmware's rules the host depends on, each switchable in FakeOptions
+The firmware's rules the host depends on, each switchable in VehicleOptions
 (crazyflie-firmware 2a18fc29 and firmware_app/src):
 - the app checks its whole param set at its 10 ms tick through the core's own
   check (ffAdapterConfigFromParams, one rule spans armDelay and duration) and
@@ -99,7 +103,7 @@ PHASE_PLAN_S: tuple[tuple[str, float], ...] = (
 
 
 @dataclass
-class FakeOptions:
+class VehicleOptions:
     app: bool = True                      # the app's param and log groups are declared
     abort_in: str | None = None           # phase in which the app aborts
     abort_reason: str = "flip_timeout"
@@ -143,6 +147,7 @@ class FakeOptions:
     seed: int = 1                         # (cflib's connect reads ~60 TOC entries one by one: keep it quick)
     motor_ctype: str = "UINT16"           # motor.m1..m4 log type (firmware releases differ)
     lifetime_s: float = 20.0
+    port: int = 0                         # UDP port on 127.0.0.1; 0: a free one picked by the OS
     on_phase: Callable[[str], None] | None = None  # called (in the fake's thread) at each phase change
 
 
@@ -156,13 +161,13 @@ class _Block:
     dropped: int = 0
 
 
-class FakeCrazyflie:
-    """Serve one Crazyflie on udp://127.0.0.1:<free port> until close() or lifetime_s."""
+class RehearsalVehicle:
+    """Serve one Crazyflie on udp://127.0.0.1:<port> until close() or lifetime_s."""
 
-    def __init__(self, options: FakeOptions | None = None) -> None:
-        self.opt = options or FakeOptions()
+    def __init__(self, options: VehicleOptions | None = None) -> None:
+        self.opt = options or VehicleOptions()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
+        self.sock.bind(("127.0.0.1", self.opt.port))  # loopback only, whatever the caller asks
         self.port = self.sock.getsockname()[1]
         self.uri = f"udp://127.0.0.1:{self.port}"
         self._client: tuple[str, int] | None = None
@@ -226,7 +231,7 @@ class FakeCrazyflie:
         self._tumble_saved: float | None = None
         self._end_t_s: float | None = None
 
-        self._thread = threading.Thread(target=self._serve, name="FakeCrazyflie", daemon=True)
+        self._thread = threading.Thread(target=self._serve, name="RehearsalVehicle", daemon=True)
         self._thread.start()
 
     # -- lifecycle ------------------------------------------------------------
@@ -234,7 +239,10 @@ class FakeCrazyflie:
         self._stop.set()
         self._thread.join(timeout=2.0)
 
-    def __enter__(self) -> "FakeCrazyflie":
+    def serving(self) -> bool:
+        return self._thread.is_alive()
+
+    def __enter__(self) -> "RehearsalVehicle":
         return self
 
     def __exit__(self, *exc: object) -> None:
