@@ -123,6 +123,7 @@ class VehicleOptions:
     check_every_write: bool = False
     refuse_after_end: tuple[str, ...] = ()  # writes to these after an end are put back (a restore refused)
     log_create_error: int | None = None   # errno the vehicle answers every log-block create with
+    log_ops_pool: int = 128               # variables in all blocks: log.c:91 LOG_MAX_OPS
     # (phase, length [s]): from entering that phase nothing goes either way for `length`, while
     # the app flies on (a radio outage: out of range, a shadowed antenna)
     outage_on_phase: tuple[str, float] | None = None
@@ -565,26 +566,34 @@ class RehearsalVehicle:
             self._send(PORT_LOG, 1, bytes([cmd, bid, 0 if found else errno.ENOENT]))
 
     def _block_add(self, bid: int, items: bytes, create: bool) -> int:
+        """log.c logCreateBlockV2 / logAppendBlockV2 (crazyflie-firmware 2a18fc29): a create claims
+        the id first (log.c:376), then appends variable by variable (log.c:415-458); an error on
+        the way (E2BIG :423, ENOMEM when the ops pool is spent :430, ENOENT :439) returns with the
+        block kept half-filled, and a create of that id again answers EEXIST (:368), which cflib
+        takes for success (cflib log.py: error_status == EEXIST starts the block)."""
         if create and bid in self._blocks:
             return errno.EEXIST
         if create and self.opt.log_create_error is not None:
-            return self.opt.log_create_error
+            return self.opt.log_create_error  # before the id is claimed (:374, no free block)
         if not create and bid not in self._blocks:
             return errno.ENOENT
-        new = []
+        block = self._blocks.setdefault(bid, _Block([]))
         for i in range(0, len(items) - 2, 3):
             type_byte = items[i]
             ident = struct.unpack("<H", items[i + 1:i + 3])[0]
+            fetch = type_byte & 0x0F
+            size = sum(struct.calcsize(LOG_TYPE_FMT[t]) for t, _ in block.variables)
+            if size + struct.calcsize(LOG_TYPE_FMT[fetch]) > MAX_LOG_DATA_BYTES:
+                return errno.E2BIG
+            if self._ops_used() >= self.opt.log_ops_pool:
+                return errno.ENOMEM
             if ident >= len(self._log_toc):
                 return errno.ENOENT
-            new.append((type_byte & 0x0F, ident))
-        block = self._blocks.get(bid) or _Block([])
-        size = sum(struct.calcsize(LOG_TYPE_FMT[t]) for t, _ in block.variables + new)
-        if size > MAX_LOG_DATA_BYTES:
-            return errno.E2BIG
-        block.variables.extend(new)
-        self._blocks[bid] = block
+            block.variables.append((fetch, ident))
         return 0
+
+    def _ops_used(self) -> int:
+        return sum(len(b.variables) for b in self._blocks.values())
 
     def _stream_due(self) -> float:
         """Send every block packet that is due; return the wait until the next one."""

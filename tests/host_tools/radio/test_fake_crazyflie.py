@@ -45,3 +45,17 @@ def test_that_the_fakes_starting_params_are_values_the_core_accepts() -> None:
     kw = {fields[k]: v for k, v in APP_PARAM_DEFAULTS.items() if k in fields}
     kw["strategy"] = names.STRATEGIES[int(kw["strategy"])]
     config_from_params(CoreParams(**kw))  # raises UsageError naming a refused field
+
+
+def test_that_a_create_that_fails_midway_keeps_a_half_filled_block_that_a_recreate_finds_existing(make_fake) -> None:
+    import errno
+    import struct
+
+    from sim_harness.vehicle.crtp import LOG_CREATE_V2, LOG_TYPE_ID
+
+    fake = make_fake(log_ops_pool=2)
+    items = b"".join(bytes([LOG_TYPE_ID["FLOAT"]]) + struct.pack("<H", i) for i in range(3))
+    assert fake._block_add(0, items, create=True) == errno.ENOMEM  # log.c:430, the third variable
+    assert len(fake._blocks[0].variables) == 2  # log.c:376 claimed the id, :458 kept two
+    assert fake._block_add(0, items, create=True) == errno.EEXIST  # log.c:368
+    assert LOG_CREATE_V2 == 6

@@ -199,3 +199,12 @@ def test_that_the_go_event_is_stamped_by_the_vehicles_first_row_of_the_maneuver(
     assert go.t_s == approach.t_s and go.fields["acknowledged_by"] == "phase approach"
     # What the host had heard when it sent go lags the vehicle by the link's latency.
     assert go.t_s - sent.t_s > 0.1
+
+
+def test_that_a_log_block_the_vehicle_half_fills_is_a_log_error_naming_the_block(make_fake, tmp_path) -> None:
+    # The ops pool runs out inside the second block: the firmware keeps it half-filled.
+    fake = make_fake(log_ops_pool=9)
+    with pytest.raises(LogBlockError, match=r"the vehicle refused log block log\d: No more memory") as err:
+        run_trial(request(fake), tmp_path / "rec")
+    assert err.value.trial_outcome.result == "log_error"
+    originals_back(fake)
