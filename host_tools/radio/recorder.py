@@ -15,6 +15,10 @@ from typing import Any, Mapping, Sequence
 
 from host_tools.logs.logio import RecordingWriter
 
+# Beside the block files, never read as a block: each row's host receive time (host monotonic
+# clock, seconds since the stream opened) against its vehicle time, per block.
+HOST_RX_FILE = "host_rx.tsv"
+
 
 class QueuedRecording:
     """RecordingWriter's append/add_event/update_meta, queued; add_block and close wait."""
@@ -25,6 +29,7 @@ class QueuedRecording:
         self._queue: queue.SimpleQueue[tuple[str, tuple, dict] | None] = queue.SimpleQueue()
         self.error: BaseException | None = None
         self._blocks: dict[str, list[str]] = {}
+        self._rx_file: Any = None  # opened by the writer thread at the first row
         self._thread = threading.Thread(target=self._run, name="flipflap-recording", daemon=True)
         self._thread.start()
 
@@ -37,6 +42,11 @@ class QueuedRecording:
             if self.error is not None:
                 continue  # keep draining; the trial loop raises the first error
             try:
+                if name == "_rx":
+                    self._rx(*args)
+                    continue
+                if name == "close" and self._rx_file is not None:
+                    self._rx_file.close()
                 getattr(self._writer, name)(*args, **kw)
             except BaseException as exc:
                 self.error = exc
@@ -51,6 +61,16 @@ class QueuedRecording:
 
     def append(self, block: str, timestamp_ms: float, values: Sequence[float]) -> None:
         self._queue.put(("append", (block, timestamp_ms, values), {}))
+
+    def append_rx(self, block: str, timestamp_ms: float, host_s: float) -> None:
+        """When a row arrived on the host, beside its vehicle time (HOST_RX_FILE, tab-separated)."""
+        self._queue.put(("_rx", (block, timestamp_ms, host_s), {}))
+
+    def _rx(self, block: str, timestamp_ms: float, host_s: float) -> None:
+        if self._rx_file is None:
+            self._rx_file = open(self.folder / HOST_RX_FILE, "w", encoding="utf-8", newline="\n")
+            self._rx_file.write("block\tvehicle_ms\thost_s\n")
+        self._rx_file.write(f"{block}\t{timestamp_ms:.0f}\t{host_s:.6f}\n")
 
     def add_event(self, t_s: float, name: str, fields: Mapping[str, Any] | None = None) -> None:
         self._queue.put(("add_event", (t_s, name, fields), {}))

@@ -42,7 +42,7 @@ from host_tools.errors import UsageError
 from host_tools.radio.link import LinkError, ParamAccess, RadioLink
 from host_tools.radio.logblocks import TICK_MODULUS_MS, TickUnwrapper, split_into_blocks
 from host_tools.radio.paramorder import write_order
-from host_tools.radio.recorder import QueuedRecording
+from host_tools.radio.recorder import HOST_RX_FILE, QueuedRecording
 
 LOG_PERIOD_MS = 10  # 100 Hz, the fastest the radio logging runs
 AFTER_REBOOT_DIR = "after_reboot"  # sub-recording of the rows a rebooted vehicle sent
@@ -233,6 +233,7 @@ class _Stream:
         self.changes: list[tuple[float, str, str]] = []  # (t_s, phase, abort reason)
         self.first_ms: dict[str, float] = {}              # block -> first timestamp
         self.last_ms = 0.0
+        self.opened_s = time.monotonic()                  # host receive times count from here
         self.last_raw: dict[str, int] = {}                # block -> last raw tick
         self.reboot: str | None = None                    # what showed a reboot, once one did
         self.reboot_phase = ""                            # the phase when it did
@@ -255,6 +256,7 @@ class _Stream:
                     return
                 t_ms = float(self.unwrap.setdefault(block, TickUnwrapper())(raw))
                 self.writer.append(block, t_ms, [data[v] for v in variables])
+                self.writer.append_rx(block, t_ms, now - self.opened_s)
                 self.counts.setdefault(block, _BlockCount()).add(t_ms, now * 1000.0)
                 self.rows += 1
                 self.last_rx = now
@@ -821,6 +823,8 @@ class Trial:
                 "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             }, source="fly")
             self.stream = _Stream(self.writer)
+            self.writer.update_meta(host_rx={"file": HOST_RX_FILE, "clock": "host monotonic s since the log stream opened",
+                                             "opened_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
             self.apply_params()
             self.writer.update_meta(params=self.vehicle_params(), original=dict(self.original))
             self.start_logging(types)

@@ -121,9 +121,11 @@ def test_that_a_reordered_row_is_late_not_dropped() -> None:
 
 
 def test_that_an_outage_in_the_flap_is_waited_out_and_never_answered_by_a_stop(make_fake, tmp_path) -> None:
-    # The audit's case: 0.6 s without the radio in the flap once read "link lost" and sent a stop
-    # when the link came back, cutting a maneuver that perched.
-    fake = make_fake(outage_on_phase=("flap", 0.6))
+    # The audit's case: an outage in the flap once read "link lost" and sent a stop when the link
+    # came back, cutting a maneuver that perched (fly against the vehicle: test_cmd_vehicle.py).
+    # 0.9 s: well past the 0.4 s silence bound of these tests (so it always reads as an outage),
+    # short of the 1 s after which the firmware drops the log blocks.
+    fake = make_fake(outage_on_phase=("flap", 0.9))
     out = run_trial(request(fake), tmp_path / "rec")
     actions = fake.actions_copy()
     assert ("outage", "flap") in actions and any(a[0] == "outage_end" for a in actions)
@@ -163,6 +165,9 @@ def test_that_a_log_tick_stepping_back_past_a_second_is_a_reboot() -> None:
     class Sink:
         def append(self, *a: object) -> None:
             self.rows = getattr(self, "rows", 0) + 1
+
+        def append_rx(self, *a: object) -> None:
+            pass
 
     stream = _Stream(Sink())
     for tick in (500_000, 500_010, 500_020, 120, 130):
@@ -208,3 +213,21 @@ def test_that_a_log_block_the_vehicle_half_fills_is_a_log_error_naming_the_block
         run_trial(request(fake), tmp_path / "rec")
     assert err.value.trial_outcome.result == "log_error"
     originals_back(fake)
+
+
+def test_that_every_row_keeps_its_host_receive_time_beside_its_vehicle_time(make_fake, tmp_path) -> None:
+    fake = make_fake(latency_s=0.1)
+    out = run_trial(request(fake), tmp_path / "rec")
+    lines = (tmp_path / "rec" / "host_rx.tsv").read_text().splitlines()
+    assert lines[0] == "block\tvehicle_ms\thost_s" and len(lines) - 1 == out.rows
+    rows = [line.split("\t") for line in lines[1:]]
+    by_block: dict[str, list[tuple[float, float]]] = {}
+    for block, vehicle_ms, host_s in rows:
+        by_block.setdefault(block, []).append((float(vehicle_ms), float(host_s)))
+    for pairs in by_block.values():
+        host = [h for _, h in pairs]
+        assert host == sorted(host)  # arrival order
+        span_vehicle = (pairs[-1][0] - pairs[0][0]) / 1000.0
+        assert abs((host[-1] - host[0]) - span_vehicle) < 0.5  # one clock each, running alike
+    meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
+    assert meta["host_rx"]["file"] == "host_rx.tsv"
