@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import signal
 import sys
 import threading
 import time
@@ -33,6 +35,17 @@ TRIAL_PARAMS = {"flipflap.strategy": 1.0, "flipflap.pitch": 25.0, "flipflap.thru
 def request(fake, timeout_s: float = 4.0, takeoff_m: float | None = None, **params: float) -> TrialRequest:
     return TrialRequest(uri=fake.uri, params={**TRIAL_PARAMS, **params}, timeout_s=timeout_s,
                         timeouts=TEST_TIMEOUTS, takeoff_m=takeoff_m)
+
+
+@contextlib.contextmanager
+def ctrl_c_raises() -> Iterator[None]:
+    """Ctrl-C raises KeyboardInterrupt inside, however the suite was started (a background job
+    or nohup ignores SIGINT)."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def csv_rows(folder: Path) -> int:

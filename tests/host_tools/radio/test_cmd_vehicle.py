@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import socket
 import subprocess
 import sys
 from pathlib import Path
+from typing import Iterator
 
 import pytest
 
@@ -18,6 +20,16 @@ def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+@contextlib.contextmanager
+def served(*extra: str) -> Iterator[str]:
+    """A `flipflap vehicle` process for the block's length; its URI."""
+    proc, uri = _serve(*extra)
+    try:
+        yield uri
+    finally:
+        _stop(proc)
 
 
 def _serve(*extra: str) -> tuple[subprocess.Popen, str]:
@@ -44,21 +56,15 @@ def test_that_fly_perches_against_the_vehicle_at_30_percent_log_loss_and_200_ms_
         tmp_path: Path, capsys) -> None:
     # cflib's one round trip per TOC entry and param value takes longer than the fixed 15 s bound
     # that connect once had; the wait now restarts with every answer.
-    proc, uri = _serve("--log-loss", "0.3", "--latency-s", "0.2", "--from-connect")
-    try:
+    with served("--log-loss", "0.3", "--latency-s", "0.2", "--from-connect") as uri:
         assert main(fly_args(uri, tmp_path / "rec")) == 0
-    finally:
-        _stop(proc)
     out = capsys.readouterr().out
     assert out.startswith("perched:") and "dropped" in out and "link latency up to" in out
 
 
 def test_that_fly_perches_against_the_vehicle_through_a_0_6_s_outage_in_the_flap(tmp_path: Path, capsys) -> None:
-    proc, uri = _serve("--outage-on-phase", "flap", "--outage-s", "0.6")
-    try:
+    with served("--outage-on-phase", "flap", "--outage-s", "0.6") as uri:
         assert main(fly_args(uri, tmp_path / "rec")) == 0
-    finally:
-        _stop(proc)
     out = capsys.readouterr().out
     # 0.6 s is near fly's 0.5 s silence bound: on a loaded host the gap may read as a log stall
     # rather than an outage; either way the maneuver perches and nothing stops it.
@@ -68,21 +74,15 @@ def test_that_fly_perches_against_the_vehicle_through_a_0_6_s_outage_in_the_flap
 
 
 def test_that_fly_fails_naming_the_reboot_when_the_vehicle_reboots_in_the_flip(tmp_path: Path, capsys) -> None:
-    proc, uri = _serve("--reboot-on-phase", "flip")
-    try:
+    with served("--reboot-on-phase", "flip") as uri:
         assert main(fly_args(uri, tmp_path / "rec")) == 1
-    finally:
-        _stop(proc)
     err = capsys.readouterr().err
     assert "the vehicle rebooted during the maneuver" in err and "is up and running!" in err
 
 
 def test_that_a_refused_param_is_refused_by_the_vehicle_with_the_apps_reason(tmp_path: Path, capsys) -> None:
-    proc, uri = _serve("--refuse", "flipflap.kd")
-    try:
+    with served("--refuse", "flipflap.kd") as uri:
         assert main(fly_args(uri, tmp_path / "rec")) == 2
-    finally:
-        _stop(proc)
     assert "the app refused the params: flipflap.kd = 1.200 refused" in capsys.readouterr().err
 
 

@@ -7,7 +7,7 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import TEST_TIMEOUTS, TRIAL_PARAMS, csv_rows, originals_back, request
+from conftest import TEST_TIMEOUTS, TRIAL_PARAMS, csv_rows, ctrl_c_raises, originals_back, request
 
 from host_tools import names
 from host_tools.errors import UsageError
@@ -145,13 +145,9 @@ def test_that_ctrl_c_sends_go_0_and_a_stop_setpoint_before_anything_else(make_fa
             fake.mark("sigint")
             os.kill(os.getpid(), signal.SIGINT)
 
-    old = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    with ctrl_c_raises(), pytest.raises(KeyboardInterrupt) as err:
         fake = make_fake(on_phase=interrupt, never_finish=True)
-        with pytest.raises(KeyboardInterrupt) as err:
-            run_trial(request(fake), tmp_path / "rec")
-    finally:
-        signal.signal(signal.SIGINT, old)
+        run_trial(request(fake), tmp_path / "rec")
     actions = [a for a in fake.actions_copy() if a[0] != "setpoint"]
     after = actions[actions.index(("mark", "sigint")) + 1:]
     assert after[:2] == [("param_write", "flipflap.go", 0), ("stop_setpoint",)]

@@ -10,7 +10,7 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import TRIAL_PARAMS, originals_back, request
+from conftest import TRIAL_PARAMS, ctrl_c_raises, originals_back, request
 
 from host_tools.cli.commands import main
 from host_tools.errors import UsageError
@@ -65,13 +65,9 @@ def test_that_a_second_ctrl_c_during_the_cleanup_still_writes_the_outcome(make_f
         return restore(self)
 
     monkeypatch.setattr(Trial, "restore", restore_interrupted)
-    old = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    with ctrl_c_raises(), pytest.raises(KeyboardInterrupt) as err:
         fake = make_fake(on_phase=interrupt, never_finish=True)
-        with pytest.raises(KeyboardInterrupt) as err:
-            run_trial(request(fake), tmp_path / "rec")
-    finally:
-        signal.signal(signal.SIGINT, old)
+        run_trial(request(fake), tmp_path / "rec")
     assert err.value.trial_outcome.result == "interrupted"
     meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
     assert meta["outcome"]["result"] == "interrupted" and meta["interrupted_during_cleanup"] is True
@@ -87,12 +83,9 @@ def test_that_a_ctrl_c_during_the_cleanup_of_a_perch_keeps_the_perch_and_exits_1
         return restore(self)
 
     monkeypatch.setattr(Trial, "restore", restore_interrupted)
-    old = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    with ctrl_c_raises():
         fake = make_fake()
         assert main(fly_args(fake.uri, tmp_path / "rec")) == 130
-    finally:
-        signal.signal(signal.SIGINT, old)
     assert "perched" in capsys.readouterr().err
     meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
     assert meta["outcome"]["result"] == "perched" and meta["outcome"]["not_restored"] == []
