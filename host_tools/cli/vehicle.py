@@ -26,6 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "default: cflib's udp port, %(default)s)")
     p.add_argument("--log-loss", type=float, default=0.0, metavar="F", help="fraction of log packets lost, 0..0.9")
     p.add_argument("--latency-s", type=float, default=0.0, metavar="S", help="every packet to the host this late [s], 0..2")
+    p.add_argument("--jitter-ms", type=int, default=0, metavar="MS",
+                   help="each log packet's vehicle stamp up to MS late (the log task's delay), 0..8")
     p.add_argument("--from-connect", action="store_true",
                    help="impair the link from the first packet (default: from the host's first param write)")
     p.add_argument("--outage-on-phase", choices=PHASES, default=None,
@@ -63,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         log_loss=_bounded(args.log_loss, 0.0, 0.9, "--log-loss"),
         latency_s=_bounded(args.latency_s, 0.0, 2.0, "--latency-s"),
         impair_after_first_write=not args.from_connect,
+        tick_jitter_ms=int(_bounded(args.jitter_ms, 0, 8, "--jitter-ms")),
         outage_on_phase=(args.outage_on_phase, _bounded(args.outage_s, 0.0, 10.0, "--outage-s"))
         if args.outage_on_phase else None,
         reboot_on_phase=args.reboot_on_phase,

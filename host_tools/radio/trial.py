@@ -187,7 +187,6 @@ class TrialOutcome:
 class _BlockCount:
     def __init__(self) -> None:
         self.rows = 0
-        self.dropped = 0
         self.first_ms: float | None = None
         self.last_ms = 0.0
         self.delays_ms: list[float] = []  # arrival (host clock) - vehicle time, offset unknown
@@ -195,14 +194,20 @@ class _BlockCount:
     def add(self, t_ms: float, arrival_ms: float) -> None:
         if self.first_ms is None:
             self.first_ms = t_ms
-        elif t_ms > self.last_ms:
-            self.dropped += max(0, round((t_ms - self.last_ms) / LOG_PERIOD_MS) - 1)
-        elif t_ms < self.last_ms and self.dropped:
-            # A row from inside a gap already counted as dropped: it was late, not lost.
-            self.dropped -= 1
+            self.last_ms = t_ms
+        self.first_ms = min(self.first_ms, t_ms)
         self.last_ms = max(self.last_ms, t_ms)
         self.delays_ms.append(arrival_ms - t_ms)
         self.rows += 1
+
+    @property
+    def dropped(self) -> int:
+        """Periods the block's span holds minus rows received. Counted over the span, not per gap:
+        the vehicle stamps a row when its log task gets to it (log.c:568), up to a few ms late, and
+        rounding each gap would count an 18 ms one as a lost row; a reordered row fills its slot."""
+        if self.first_ms is None:
+            return 0
+        return max(0, round((self.last_ms - self.first_ms) / LOG_PERIOD_MS) + 1 - self.rows)
 
     @property
     def late(self) -> int:

@@ -124,6 +124,7 @@ class VehicleOptions:
     refuse_after_end: tuple[str, ...] = ()  # writes to these after an end are put back (a restore refused)
     log_create_error: int | None = None   # errno the vehicle answers every log-block create with
     log_ops_pool: int = 128               # variables in all blocks: log.c:91 LOG_MAX_OPS
+    tick_jitter_ms: int = 0               # each log packet's stamp 0..this late (unmeasured: a bracket)
     # (phase, length [s]): from entering that phase nothing goes either way for `length`, while
     # the app flies on (a radio outage: out of range, a shadowed antenna)
     outage_on_phase: tuple[str, float] | None = None
@@ -620,6 +621,10 @@ class RehearsalVehicle:
     def _send_block(self, bid: int, block: _Block) -> None:
         values = self._log_values()
         tick = self.tick_ms(block.next_due_s)  # the block timer's tick, not when this thread got to it
+        if self.opt.tick_jitter_ms:
+            # log.c:568 stamps the packet when the log task runs the block, after its timer fired,
+            # at a priority below the stabilizer's: up to tick_jitter_ms later.
+            tick = (tick + self._rng.randint(0, self.opt.tick_jitter_ms)) % (1 << 24)
         payload = bytes([bid, tick & 0xFF, (tick >> 8) & 0xFF, (tick >> 16) & 0xFF])
         for t, ident in block.variables:
             name = self._log_toc[ident][0]

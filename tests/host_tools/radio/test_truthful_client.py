@@ -224,3 +224,14 @@ def test_that_every_row_keeps_its_host_receive_time_beside_its_vehicle_time(make
         assert abs((host[-1] - host[0]) - span_vehicle) < 0.5  # one clock each, running alike
     meta = json.loads((tmp_path / "rec" / "flipflap.json").read_text())["meta"]
     assert meta["host_rx"]["file"] == "host_rx.tsv"
+
+
+@pytest.mark.parametrize("jitter_ms", [0, 4, 8])
+def test_that_jittered_vehicle_stamps_are_neither_dropped_nor_reordered_rows(make_fake, tmp_path, jitter_ms: int) -> None:
+    # Up to 8 ms of a 10 ms period: a gap of 2 to 18 ms is one period, never a lost row (each
+    # block's span may round one period either way).
+    fake = make_fake(tick_jitter_ms=jitter_ms)
+    out = run_trial(request(fake), tmp_path / "rec")
+    assert out.result == "perched" and fake.log_packets_dropped == 0
+    # The vehicle's own skipped periods (a loaded test machine) are the only rows missing.
+    assert out.dropped <= fake.log_packets_skipped + len(read_log(tmp_path / "rec").blocks)
