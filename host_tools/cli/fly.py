@@ -9,10 +9,14 @@ duration), and a value it does not take shows in the read-back (exit 2).
 `--takeoff H` first climbs to H metres and holds it with the firmware's
 high-level commander (a positioning deck is required, else one line, exit 2).
 
-Exit status: 0 perched (also over a lossy or slow link: dropped and late rows
-are counted in the summary line and the recording), 1 not perched (abort,
-timeout) or link lost, 2 bad input or the app refusing the params or the
-start, 130 Ctrl-C.
+Exit status: 0 perched with every param restored (also over a lossy or slow
+link: dropped and late rows are counted in the summary line and the
+recording), 1 not perched (abort, timeout), link lost, the vehicle rebooted
+(its boot banner or a restarted log tick; the rows after it go to the
+recording's after_reboot/ folder), a log block the vehicle refused, or any
+param left changed (each named with the value it holds), 2 bad
+input or the app refusing the params or the start, 130 Ctrl-C (the outcome is
+written to the recording even after a second Ctrl-C).
 """
 
 from __future__ import annotations
@@ -86,7 +90,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"take off and hover at H m with the high-level commander first "
                              f"({TAKEOFF_RANGE_M[0]:g}..{TAKEOFF_RANGE_M[1]:g}; needs a positioning deck)")
     parser.add_argument("--connect-timeout", type=float, default=15.0, metavar="S",
-                        help="longest wait for the TOCs and param values at connect [s]")
+                        help="longest wait without any answer while connecting [s]; each answer restarts it "
+                             "(a slow link's TOCs take long), 20 times it in all")
     parser.add_argument("--toc-cache", default=None, metavar="DIR", help="cflib TOC cache folder (faster connects)")
     parser.add_argument("-o", "--out", required=True, metavar="DIR", help="recording folder to create")
 
@@ -163,4 +168,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{outcome.summary()}; recording {out}")
     if outcome.result == "refused":
         raise UsageError("the app refused the params (abort reason 'input'): check them against its ranges")
+    if outcome.left_changed:
+        print("flipflap fly: error: params left changed on the vehicle: "
+              + ", ".join(f"{n} = {v} (was {w})" for n, v, w in outcome.left_changed), file=sys.stderr)
+        return 1
     return 0 if outcome.result == "perched" else 1

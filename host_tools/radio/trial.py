@@ -40,11 +40,12 @@ from typing import Any, Callable, Mapping
 from host_tools import names
 from host_tools.errors import UsageError
 from host_tools.radio.link import LinkError, ParamAccess, RadioLink
-from host_tools.radio.logblocks import TickUnwrapper, split_into_blocks
+from host_tools.radio.logblocks import TICK_MODULUS_MS, TickUnwrapper, split_into_blocks
 from host_tools.radio.paramorder import write_order
-from host_tools.radio.recorder import QueuedRecording
+from host_tools.radio.recorder import HOST_RX_FILE, QueuedRecording
 
 LOG_PERIOD_MS = 10  # 100 Hz, the fastest the radio logging runs
+AFTER_REBOOT_DIR = "after_reboot"  # sub-recording of the rows a rebooted vehicle sent
 TERMINAL_PHASES = ("perched", "abort")
 
 # Logged beside the app's own variables (names.FIRMWARE_LOGS spelling).
@@ -59,6 +60,8 @@ FLIGHT_LOGS: tuple[str, ...] = (
 PHASE_VARIABLES = ("flipflap.phase", "flipflap.abort")
 ALIGNED_VARIABLES = (*PHASE_VARIABLES, "gyro.y", "acc.x", "acc.y", "acc.z")
 
+# flipflap_params.c:170: "flipflap.<name> = <value> refused (<error>: outside the core's range), kept <value>"
+_REFUSED_PARAM = re.compile(r"flipflap\.(\w+) = \S+ refused")
 # A row later than this past its block's quickest delivery waited behind 10 others (log periods).
 LATE_AFTER_MS = 10 * LOG_PERIOD_MS
 # log.c prints this for the 1st, 101st, ... packet of a block its transmit queue could not take.
@@ -66,12 +69,28 @@ _VEHICLE_DROPS = re.compile(r"LOG packets drop detected \((\d+) packets lost\)")
 # log.c drops every block after 1 s without a host packet (a stalled host): rows missing this long
 # while the vehicle answers may mean that, so the blocks are created again (EEXIST just restarts one).
 RELOG_AFTER_S = 1.0
+# system.c:127 prints "<platform> is up and running!" at every boot.
+BOOT_BANNER = "is up and running!"
+# A block's tick this far behind its last (and not a 24-bit wrap) is a restarted clock: the CRTP
+# queue delivers each block in order, so only a reboot steps it back by more than a period or two.
+REBOOT_STEP_BACK_MS = 1000
+# After impact the app flies on its own (flipflap_app.c): an outage there is waited out, never
+# answered by a stop once the link is back; only the maneuver's own timeouts end the wait.
+AUTONOMOUS_PHASES = ("impact", "flip", "flap")
 STOP_REPEAT_S = 0.05          # one stop setpoint per 50 ms until the app's phase shows the end
 GO_RETRY_S = 3.0              # the app ignores go for 2.5 s after an end (FLIPFLAP_APP_END_HOLD_MS)
 # Decks that give the estimator a position the high-level commander can hold (deck.* params of
 # crazyflie-firmware's deck drivers: flowdeck v1/v2, loco, lighthouse).
 POSITIONING_DECKS = ("deck.bcFlow", "deck.bcFlow2", "deck.bcLoco", "deck.bcLighthouse4")
 TAKEOFF_RATE_MPS = 0.4        # climb speed asked of the high-level commander
+
+
+class VehicleRebooted(LinkError):
+    """The vehicle restarted mid-trial (its boot banner, or a log tick that started again)."""
+
+
+class LogBlockError(LinkError):
+    """The vehicle answered a log-block create with an error (cflib's error_cb): the link works."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +149,9 @@ class TrialOutcome:
     stalls: int = 0             # times the rows stopped while the vehicle still answered
     latency_ms: float | None = None  # cflib's round-trip latency (p95), the largest seen
     vehicle_drops: int = 0      # log packets the vehicle said it dropped (its console warning, per block)
+    # (param, value the vehicle was last heard to hold, value before the trial) of each not restored
+    left_changed: tuple[tuple[str, str, str], ...] = ()
+    outages: int = 0            # link outages waited out while the app flew on its own
 
     def to_meta(self) -> dict[str, Any]:
         return {
@@ -137,8 +159,9 @@ class TrialOutcome:
             "phases": list(self.phases), "impact_t_s": self.impact_t_s,
             "duration_s": self.duration_s, "rows": self.rows, "dropped": self.dropped,
             "late": self.late, "stalls": self.stalls, "latency_ms": self.latency_ms,
-            "vehicle_drops": self.vehicle_drops,
+            "vehicle_drops": self.vehicle_drops, "outages": self.outages,
             "restored": list(self.restored), "not_restored": list(self.not_restored),
+            "left_changed": {n: {"holds": v, "was": w} for n, v, w in self.left_changed},
         }
 
     def summary(self) -> str:
@@ -150,9 +173,13 @@ class TrialOutcome:
             line += f" ({self.dropped} dropped, {self.late} late)"
         if self.stalls:
             line += f", {self.stalls} log stall{'s' if self.stalls > 1 else ''}"
+        if self.outages:
+            line += f", {self.outages} link outage{'s' if self.outages > 1 else ''} waited out"
         if self.latency_ms is not None and self.latency_ms >= LATE_AFTER_MS:
             line += f", link latency up to {self.latency_ms:.0f} ms"
-        if self.not_restored:
+        if self.left_changed:
+            line += "; NOT restored: " + ", ".join(f"{n} = {v} (was {w})" for n, v, w in self.left_changed)
+        elif self.not_restored:
             line += f"; NOT restored: {', '.join(self.not_restored)}"
         return line
 
@@ -160,7 +187,6 @@ class TrialOutcome:
 class _BlockCount:
     def __init__(self) -> None:
         self.rows = 0
-        self.dropped = 0
         self.first_ms: float | None = None
         self.last_ms = 0.0
         self.delays_ms: list[float] = []  # arrival (host clock) - vehicle time, offset unknown
@@ -168,11 +194,20 @@ class _BlockCount:
     def add(self, t_ms: float, arrival_ms: float) -> None:
         if self.first_ms is None:
             self.first_ms = t_ms
-        elif t_ms > self.last_ms:
-            self.dropped += max(0, round((t_ms - self.last_ms) / LOG_PERIOD_MS) - 1)
+            self.last_ms = t_ms
+        self.first_ms = min(self.first_ms, t_ms)
         self.last_ms = max(self.last_ms, t_ms)
         self.delays_ms.append(arrival_ms - t_ms)
         self.rows += 1
+
+    @property
+    def dropped(self) -> int:
+        """Periods the block's span holds minus rows received. Counted over the span, not per gap:
+        the vehicle stamps a row when its log task gets to it (log.c:568), up to a few ms late, and
+        rounding each gap would count an 18 ms one as a lost row; a reordered row fills its slot."""
+        if self.first_ms is None:
+            return 0
+        return max(0, round((self.last_ms - self.first_ms) / LOG_PERIOD_MS) + 1 - self.rows)
 
     @property
     def late(self) -> int:
@@ -203,13 +238,30 @@ class _Stream:
         self.changes: list[tuple[float, str, str]] = []  # (t_s, phase, abort reason)
         self.first_ms: dict[str, float] = {}              # block -> first timestamp
         self.last_ms = 0.0
+        self.opened_s = time.monotonic()                  # host receive times count from here
+        self.last_raw: dict[str, int] = {}                # block -> last raw tick
+        self.reboot: str | None = None                    # what showed a reboot, once one did
+        self.reboot_phase = ""                            # the phase when it did
+        # Rows after a reboot: another time base, kept apart (written to their own recording).
+        self.after_reboot: list[tuple[str, float, list[Any]]] = []
 
     def on_data(self, block: str, variables: list[str], timestamp: int, data: Mapping[str, Any]) -> None:
         try:
             now = time.monotonic()
             with self.lock:
-                t_ms = float(self.unwrap.setdefault(block, TickUnwrapper())(int(timestamp)))
+                raw = int(timestamp)
+                last = self.last_raw.get(block)
+                self.last_raw[block] = raw
+                if (self.reboot is None and last is not None
+                        and REBOOT_STEP_BACK_MS < last - raw < TICK_MODULUS_MS // 2):
+                    self.note_reboot(f"log tick of {block} restarted ({last} ms, then {raw} ms)")
+                if self.reboot is not None:
+                    self.after_reboot.append((block, float(raw), [data[v] for v in variables]))
+                    self.last_rx = now
+                    return
+                t_ms = float(self.unwrap.setdefault(block, TickUnwrapper())(raw))
                 self.writer.append(block, t_ms, [data[v] for v in variables])
+                self.writer.append_rx(block, t_ms, now - self.opened_s)
                 self.counts.setdefault(block, _BlockCount()).add(t_ms, now * 1000.0)
                 self.rows += 1
                 self.last_rx = now
@@ -232,6 +284,11 @@ class _Stream:
         if phase != self.phase or reason != self.abort_reason:
             self.changes.append((t_ms / 1000.0, phase, reason))
             self.phase, self.abort_reason = phase, reason
+
+    def note_reboot(self, why: str) -> None:
+        """The first sign of a reboot (caller holds the lock)."""
+        if self.reboot is None:
+            self.reboot, self.reboot_phase = why, self.phase
 
     def totals(self) -> tuple[int, int]:
         with self.lock:
@@ -258,9 +315,11 @@ class Trial:
         self.go_mark = 0  # phases_seen[go_mark:] happened after go
         self.console: list[str] = []
         self.go_sent = False
+        self._go_unacknowledged: dict[str, str] | None = None  # go's fields until the vehicle shows it took it
         self.start_refused = False  # go was reset with nothing started: no maneuver of ours flies
         self.hovering = False  # this command took off and nothing has ended the hover
         self.stalls = 0
+        self.outages = 0  # link outages waited out in an autonomous phase
         self.stops_sent = 0
 
     # -- checks -----------------------------------------------------------------------------
@@ -312,16 +371,40 @@ class Trial:
         self._verify_all(self.req.params)
 
     def _verify_all(self, wanted: Mapping[str, float]) -> None:
-        """One UsageError naming every param the vehicle does not hold as written."""
-        wrong: list[str] = []
+        """One UsageError naming every param the vehicle does not hold as written, led by the app's
+        own reason: the app rolls the whole set back on a refusal (flipflap_params.c), so params
+        valid by themselves come back too, and only its console line says which one it refused."""
+        wrong: dict[str, str] = {}
         for name, value in wanted.items():
             try:
                 self.params.verify(name, value)
             except UsageError as exc:
-                wrong.append(str(exc).removeprefix("param "))
-        if wrong:
+                wrong[name] = str(exc).removeprefix("param ")
+        if not wrong:
+            return
+        why = self._refusal_reason()
+        if why is None:
+            raise UsageError("param " + "; ".join(wrong.values()) + " (no reason from the app arrived on the console)")
+        named = _REFUSED_PARAM.match(why)
+        blamed = f"{names.APP_GROUP}.{named.group(1)}" if named else None
+        if blamed in wrong:
+            others = [n for n in wrong if n != blamed]
+            raise UsageError(f"the app refused the params: {why}; param {wrong[blamed]}"
+                             + (f"; put back with it (the app rolls the whole set back): {', '.join(others)}"
+                                if others else ""))
+        raise UsageError(f"the app refused the params: {why}; put back (the whole set is rolled back): "
+                         + ", ".join(wrong))
+
+    def _refusal_reason(self) -> str | None:
+        """The app's "... refused ..." console line, waited for up to one reply time: console text
+        travels apart from the param notifications and can come after them."""
+        deadline = time.monotonic() + self.req.timeouts.reply_s
+        while True:
+            self.console.extend(self.link.take_console_lines())
             why = self._console_reason(("refused",))
-            raise UsageError("param " + "; ".join(wrong) + (f" (the app: {why})" if why else ""))
+            if why is not None or time.monotonic() > deadline:
+                return why
+            time.sleep(0.02)
 
     def restore(self) -> tuple[list[str], list[str]]:
         """Write every changed param back in an order valid at every step, then verify each."""
@@ -429,8 +512,9 @@ class Trial:
         for lc in self.configs:
             lc.start()
         if not started.wait(self.req.timeouts.log_start_s) or errors:
-            raise LinkError(f"{self.link.uri}: "
-                            + (errors[0] if errors else f"log blocks not started within {self.req.timeouts.log_start_s:g} s"))
+            if errors:  # the vehicle answered, refusing: not a lost link
+                raise LogBlockError(f"{self.link.uri}: the vehicle refused {errors[0]}")
+            raise LinkError(f"{self.link.uri}: log blocks not started within {self.req.timeouts.log_start_s:g} s")
         # One row from every block before go, so the recording holds the state at the start.
         deadline = time.monotonic() + self.req.timeouts.log_start_s
         while len(stream.counts) < len(self.configs):
@@ -570,11 +654,18 @@ class Trial:
             t_s = self.stream.last_ms / 1000.0
         for t, phase, reason in changes:
             fields = {"phase": phase} if reason == "none" else {"phase": phase, "abort": reason}
+            if self._go_unacknowledged is not None and phase != "idle":
+                self.writer.add_event(t, "go", {**self._go_unacknowledged, "acknowledged_by": f"phase {phase}"})
+                self._go_unacknowledged = None
             self.writer.add_event(t, "phase", fields)
         for line in console:  # stamped with the newest log row: the console carries no time
             self.writer.add_event(t_s, "console", {"text": line})
         self.phases_seen.extend(changes)
         self.console.extend(console)
+        banner = next((line for line in console if BOOT_BANNER in line), None)
+        if banner is not None:
+            with self.stream.lock:
+                self.stream.note_reboot(f"console: {banner.strip()!r}")
 
     def _console_reason(self, marks: tuple[str, ...]) -> str | None:
         """The newest console text holding one of `marks`, the unended tail included (it may arrive cut)."""
@@ -606,7 +697,11 @@ class Trial:
         self._drain_changes()
         self.go_mark = len(self.phases_seen)
         strategy = int(self.req.params.get("flipflap.strategy", -1))
-        self._event("go", {"strategy": names.STRATEGIES[strategy]} if 0 <= strategy < len(names.STRATEGIES) else {})
+        fields = {"strategy": names.STRATEGIES[strategy]} if 0 <= strategy < len(names.STRATEGIES) else {}
+        # "go_sent" carries the newest vehicle time heard, a link latency behind the vehicle; "go"
+        # waits for the vehicle's own acknowledgement: the first row of its maneuver (_drain_changes).
+        self._event("go_sent", fields)
+        self._go_unacknowledged = fields
         self.go_sent = True
         self.params.write("flipflap.go", 1)
         t_go = time.monotonic()
@@ -615,11 +710,17 @@ class Trial:
         next_start_check = t_go + self.req.timeouts.start_s
         stalled = False
         relogged_s = 0.0
+        outage_since: float | None = None
         while True:
             self._check_stream()
             self._drain_changes()
             with stream.lock:
                 silent_s = time.monotonic() - stream.last_rx
+                reboot, reboot_phase = stream.reboot, stream.reboot_phase
+            if reboot is not None:
+                self._event("reboot", {"phase": reboot_phase, "why": reboot})
+                raise VehicleRebooted(f"{self.link.uri}: the vehicle rebooted during the maneuver ({reboot}); "
+                                      f"the last phase it reported: {reboot_phase}")
             # A terminal phase counts only when reached after go (a perch left from the last trial does not).
             ended = self._ended_after_go()
             if ended:
@@ -628,7 +729,21 @@ class Trial:
                 if self._start_ignored(go_retry_until):
                     t_end = time.monotonic() + timeout_s
                 next_start_check = time.monotonic() + self.req.timeouts.start_s
-            self._quiet_check()
+            try:
+                self._quiet_check()
+            except LinkError as exc:
+                if stream.phase not in AUTONOMOUS_PHASES:
+                    raise
+                # The app flies this phase on its own: a stop when the link returns would cut a
+                # maneuver that may perch. Wait for the link, or for the maneuver's timeouts.
+                if outage_since is None:
+                    outage_since = time.monotonic()
+                    self.outages += 1
+                    self._event("link_outage", {"phase": stream.phase, "why": str(exc)})
+            else:
+                if outage_since is not None:
+                    self._event("link_back", {"after_s": round(time.monotonic() - outage_since, 3)})
+                    outage_since = None
             if silent_s > self.req.timeouts.silence_s and not stalled:
                 # Rows stopped but the vehicle answers: a slow or lossy link, or a slow host. Go on.
                 stalled = True
@@ -641,6 +756,9 @@ class Trial:
                 self._event("log_restart", {"silent_s": round(silent_s, 3), "rows": stream.rows})
                 self.restart_logging()
             if time.monotonic() > t_end:
+                if outage_since is not None:
+                    raise LinkError(f"{self.link.uri}: link lost in {stream.phase} and not back within the "
+                                    f"maneuver's {timeout_s:g} s")
                 return "timeout"
             time.sleep(0.01)
 
@@ -691,7 +809,9 @@ class Trial:
             impact_t_s=None if impact is None or start is None else round(impact - start, 3),
             duration_s=0.0 if start is None or end is None else round(end - start, 3),
             rows=rows, restored=tuple(restored), not_restored=tuple(not_restored),
-            dropped=dropped, late=late, stalls=self.stalls,
+            left_changed=tuple((n, f"{self._held(n, self.written.get(n, math.nan)):g}", self.original.get(n, "?"))
+                               for n in not_restored),
+            dropped=dropped, late=late, stalls=self.stalls, outages=self.outages,
             vehicle_drops=max((int(m.group(1)) for c in self.console if (m := _VEHICLE_DROPS.search(c))), default=0),
             latency_ms=None if self.link.max_latency_ms is None else round(self.link.max_latency_ms, 1),
         )
@@ -708,6 +828,8 @@ class Trial:
                 "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             }, source="fly")
             self.stream = _Stream(self.writer)
+            self.writer.update_meta(host_rx={"file": HOST_RX_FILE, "clock": "host monotonic s since the log stream opened",
+                                             "opened_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
             self.apply_params()
             self.writer.update_meta(params=self.vehicle_params(), original=dict(self.original))
             self.start_logging(types)
@@ -717,26 +839,57 @@ class Trial:
             result = self.follow()
         except KeyboardInterrupt as exc:
             failure = exc
+        except LogBlockError as exc:
+            result, failure = "log_error", exc
+        except VehicleRebooted as exc:
+            result, failure = "rebooted", exc
         except LinkError as exc:
             result, failure = "link_lost", exc
         except BaseException as exc:
             result, failure = "error", exc
-        with _sigint_deferred():  # a second Ctrl-C must cut neither the stop nor the restore short
+        # A second Ctrl-C must cut neither the stop, nor the restore, nor the outcome's writing short.
+        deferred = _sigint_deferred()
+        with deferred:
             if failure is not None or result == "timeout":
                 self.stop_motors_now()
             else:
                 self.end_hover()
             restored, not_restored = self._finish()
-        out = self.outcome(result, restored, not_restored)
-        if self.writer is not None:
-            blocks = {} if self.stream is None else {b: s.to_meta() for b, s in self.stream.block_stats().items()}
-            self.writer.update_meta(outcome=out.to_meta(), block_delivery=blocks, stops_sent=self.stops_sent)
-            self.writer.close()
+            out = self.outcome(result, restored, not_restored)
+            self._write_after_reboot()
+            if self.writer is not None:
+                blocks = {} if self.stream is None else {b: s.to_meta() for b, s in self.stream.block_stats().items()}
+                self.writer.update_meta(outcome=out.to_meta(), block_delivery=blocks, stops_sent=self.stops_sent,
+                                        interrupted_during_cleanup=deferred.hit)
+                self.writer.close()
+        if deferred.hit and failure is None:
+            failure = KeyboardInterrupt()
         if failure is not None:
             # The caller reports the outcome beside the error (rows kept, params not restored).
             failure.trial_outcome = out  # type: ignore[attr-defined]
             raise failure
         return out
+
+    def _write_after_reboot(self) -> None:
+        """Rows the rebooted vehicle sent, in a recording of their own (AFTER_REBOOT_DIR): a new
+        clock from its boot, which the trial's own time base must not mix with."""
+        if self.stream is None or self.writer is None:
+            return
+        with self.stream.lock:
+            rows, reboot = list(self.stream.after_reboot), self.stream.reboot
+        if reboot is None:
+            return
+        self.writer.update_meta(reboot={"why": reboot, "phase": self.stream.reboot_phase,
+                                        "rows_after": len(rows), "after_reboot": AFTER_REBOOT_DIR})
+        after = QueuedRecording(self.out_dir / AFTER_REBOOT_DIR, meta={
+            "uri": self.link.uri, "reboot": reboot, "time_base": "vehicle tick since the reboot"}, source="fly")
+        try:
+            for bname, variables in self.writer.blocks().items():
+                after.add_block(bname, variables)
+            for bname, t_ms, values in rows:
+                after.append(bname, t_ms, values)
+        finally:
+            after.close()
 
     def _link_answers(self) -> bool:
         """Whether the vehicle still answers; a slow answer is not a lost link."""
@@ -773,22 +926,23 @@ def _as_float(value: str | float) -> float:
 
 
 class _sigint_deferred:
-    """A second Ctrl-C during the cleanup must not leave params changed: hold it until the end."""
+    """A Ctrl-C during the cleanup must not leave params changed nor the outcome unwritten: it is
+    noted (`hit`) and the caller raises it once both are done."""
+
+    def __init__(self) -> None:
+        self._old: Any = None
+        self.hit = False
 
     def __enter__(self) -> None:
-        self._old = None
-        self._hit = False
         if threading.current_thread() is threading.main_thread():
             self._old = signal.signal(signal.SIGINT, self._note)
 
     def _note(self, *_: object) -> None:
-        self._hit = True
+        self.hit = True
 
     def __exit__(self, *exc: object) -> None:
         if self._old is not None:
             signal.signal(signal.SIGINT, self._old)
-        if self._hit:
-            raise KeyboardInterrupt
 
 
 def run_trial(req: TrialRequest, out_dir: Path) -> TrialOutcome:

@@ -1,4 +1,8 @@
-"""A fake Crazyflie with the flipflap app, for stock cflib over its udp:// driver.
+"""The rehearsal vehicle's CRTP side: a Crazyflie with the flipflap app, for stock cflib over its udp:// driver.
+
+`flipflap vehicle` serves it for a user to rehearse `flipflap fly` against, and the radio
+tests drive it (one vehicle for both). The app behind it is a scripted phase machine
+(PHASE_PLAN_S), not yet the firmware layer flying a plant.
 
 It speaks enough CRTP (one packet per datagram, byte 0 the header
 `port << 4 | 3 << 2 | channel`) for cflib 0.1.x to connect, fetch both TOCs
@@ -6,7 +10,7 @@ It speaks enough CRTP (one packet per datagram, byte 0 the header
 app's phase machine on `flipflap.go = 1`: approach -> impact -> flip -> flap ->
 perched over about a second, or an abort where a test asks for one.
 
-The firmware's rules the host depends on, each switchable in FakeOptions
+The firmware's rules the host depends on, each switchable in VehicleOptions
 (crazyflie-firmware 2a18fc29 and firmware_app/src):
 - the app checks its whole param set at its 10 ms tick through the core's own
   check (ffAdapterConfigFromParams, one rule spans armDelay and duration) and
@@ -99,7 +103,7 @@ PHASE_PLAN_S: tuple[tuple[str, float], ...] = (
 
 
 @dataclass
-class FakeOptions:
+class VehicleOptions:
     app: bool = True                      # the app's param and log groups are declared
     abort_in: str | None = None           # phase in which the app aborts
     abort_reason: str = "flip_timeout"
@@ -114,6 +118,19 @@ class FakeOptions:
     refuse_start: str | None = None       # on go = 1: print "start refused: <this>", reset go, stay idle
     initial: dict[str, float] = field(default_factory=dict)  # app params at power-on, over the defaults
     whole_set_check: bool = True          # the app's check of the whole set, else no check at all
+    # The check after every single write, as if the app's 10 ms tick fell between any two: the
+    # strictest timing the host cannot rule out (paramorder's claim: every prefix is valid).
+    check_every_write: bool = False
+    refuse_after_end: tuple[str, ...] = ()  # writes to these after an end are put back (a restore refused)
+    log_create_error: int | None = None   # errno the vehicle answers every log-block create with
+    log_ops_pool: int = 128               # variables in all blocks: log.c:91 LOG_MAX_OPS
+    tick_jitter_ms: int = 0               # each log packet's stamp 0..this late (unmeasured: a bracket)
+    # (phase, length [s]): from entering that phase nothing goes either way for `length`, while
+    # the app flies on (a radio outage: out of range, a shadowed antenna)
+    outage_on_phase: tuple[str, float] | None = None
+    # On entering this phase the vehicle reboots: tick from 0, power-on params, no log blocks,
+    # idle, and the boot banner on the console (system.c:126-127).
+    reboot_on_phase: str | None = None
     end_hold_s: float = QUICK_END_HOLD_S  # after an end: go ignored, then the tumble check restored
     request_delay_s: float = 0.0          # each host packet handled this long after the previous one
     latency_s: float = 0.0                # every packet to the host leaves this late (transmit queue)
@@ -132,6 +149,7 @@ class FakeOptions:
     seed: int = 1                         # (cflib's connect reads ~60 TOC entries one by one: keep it quick)
     motor_ctype: str = "UINT16"           # motor.m1..m4 log type (firmware releases differ)
     lifetime_s: float = 20.0
+    port: int = 0                         # UDP port on 127.0.0.1; 0: a free one picked by the OS
     on_phase: Callable[[str], None] | None = None  # called (in the fake's thread) at each phase change
 
 
@@ -145,13 +163,13 @@ class _Block:
     dropped: int = 0
 
 
-class FakeCrazyflie:
-    """Serve one Crazyflie on udp://127.0.0.1:<free port> until close() or lifetime_s."""
+class RehearsalVehicle:
+    """Serve one Crazyflie on udp://127.0.0.1:<port> until close() or lifetime_s."""
 
-    def __init__(self, options: FakeOptions | None = None) -> None:
-        self.opt = options or FakeOptions()
+    def __init__(self, options: VehicleOptions | None = None) -> None:
+        self.opt = options or VehicleOptions()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
+        self.sock.bind(("127.0.0.1", self.opt.port))  # loopback only, whatever the caller asks
         self.port = self.sock.getsockname()[1]
         self.uri = f"udp://127.0.0.1:{self.port}"
         self._client: tuple[str, int] | None = None
@@ -210,10 +228,12 @@ class FakeCrazyflie:
         self._phase_t_s = 0.0
         self.impact_tick = 0
         self._silent = False
+        self._outage_until_s: float | None = None
+        self._reboot_shift_ms = 0
         self._tumble_saved: float | None = None
         self._end_t_s: float | None = None
 
-        self._thread = threading.Thread(target=self._serve, name="FakeCrazyflie", daemon=True)
+        self._thread = threading.Thread(target=self._serve, name="RehearsalVehicle", daemon=True)
         self._thread.start()
 
     # -- lifecycle ------------------------------------------------------------
@@ -221,7 +241,10 @@ class FakeCrazyflie:
         self._stop.set()
         self._thread.join(timeout=2.0)
 
-    def __enter__(self) -> "FakeCrazyflie":
+    def serving(self) -> bool:
+        return self._thread.is_alive()
+
+    def __enter__(self) -> "RehearsalVehicle":
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -239,7 +262,21 @@ class FakeCrazyflie:
         return time.monotonic() - self._t0
 
     def tick_ms(self, at_s: float | None = None) -> int:
-        return (self.opt.boot_ms + int((self.now_s() if at_s is None else at_s) * 1000)) % (1 << 24)
+        return (self.opt.boot_ms - self._reboot_shift_ms
+                + int((self.now_s() if at_s is None else at_s) * 1000)) % (1 << 24)
+
+    def _reboot(self) -> None:
+        """A watchdog or brown-out reset: everything the firmware holds in RAM starts again."""
+        with self.lock:
+            self.actions.append(("reboot", self.phase))
+        self._reboot_shift_ms = self.opt.boot_ms + int(self.now_s() * 1000)
+        self.params.update(self.initial_params)
+        self._valid = {k: v for k, v in self.params.items() if k in self._valid}
+        self._blocks.clear()
+        self.phase, self.abort_reason, self.impact_tick = "idle", "none", 0
+        self._go_t_s = self._end_t_s = self._tumble_saved = None
+        self.console("----------------------------\n")
+        self.console("Crazyflie 2.0 is up and running!\n")
 
     # -- serving --------------------------------------------------------------
     def _serve(self) -> None:
@@ -413,12 +450,19 @@ class FakeCrazyflie:
             with self.lock:
                 self.actions.append(("param_write", name, value))
             self._impaired = True
+            before = self.params[name]
             self.params[name] = value
             self._send(PORT_PARAM, 2, data)
             if name == "flipflap.go" and not (self.opt.go_zero_lost and int(value) == 0):
                 self._go_changed(int(value))
+            elif name in self.opt.refuse_after_end and self._end_t_s is not None:
+                self.console(f"param {name} locked after the maneuver, kept {before:g}\n")
+                self._set_param_by_app(name, before)
             elif name.startswith(names.APP_GROUP + "."):
                 self._dirty = True  # checked at the app's next tick (flipflapParamsTakeDirty)
+                if self.opt.check_every_write and self.opt.app:
+                    self._dirty = False
+                    self._check_whole_set()
         elif channel == PARAM_MISC_CHANNEL and len(data) >= 3 and data[0] in (MISC_GET_EXTENDED_TYPE,
                                                                                MISC_GET_EXTENDED_TYPE_V2):
             ident = struct.unpack("<H", data[1:3])[0]
@@ -441,6 +485,8 @@ class FakeCrazyflie:
                    struct.pack("<BH", MISC_VALUE_UPDATED, ident) + self._param_value_bytes(ident))
 
     def console(self, text: str) -> None:
+        with self.lock:
+            self.actions.append(("console", text))
         if self.opt.console_cut is not None:
             text = text[:self.opt.console_cut]  # consolePutchar drops while a send is pending
         raw = text.encode()
@@ -457,7 +503,8 @@ class FakeCrazyflie:
         fields = {p.name: p.field for p in names.APP_PARAMS if p.field}
         kw = {fields[k]: v for k, v in current.items() if k in fields}
         kw["strategy"] = names.STRATEGIES[int(kw["strategy"])] if 0 <= int(kw["strategy"]) < 2 else "?"
-        ok = all(lo <= current[n] <= hi for n, (lo, hi) in self.opt.refuse.items())
+        out = [n for n, (lo, hi) in self.opt.refuse.items() if not lo <= current[n] <= hi]
+        ok = not out
         try:
             config_from_params(CoreParams(**kw))
         except (UsageError, ValueError, KeyError):
@@ -465,7 +512,12 @@ class FakeCrazyflie:
         if ok:
             self._valid = current
             return
-        self.console("params refused, kept the last valid set\n")
+        # flipflap_params.c:170 and :174, the two lines the app prints on a refusal
+        if out:
+            self.console(f"{out[0]} = {current[out[0]]:.3f} refused (range {self.opt.refuse[out[0]][0]:g}.."
+                         f"{self.opt.refuse[out[0]][1]:g}: outside the core's range), kept {self._valid[out[0]]:.3f}\n")
+        else:
+            self.console("params refused (a rule across fields), kept the last valid set\n")
         for name, value in self._valid.items():
             if current[name] != value:
                 self._set_param_by_app(name, value)
@@ -515,24 +567,34 @@ class FakeCrazyflie:
             self._send(PORT_LOG, 1, bytes([cmd, bid, 0 if found else errno.ENOENT]))
 
     def _block_add(self, bid: int, items: bytes, create: bool) -> int:
+        """log.c logCreateBlockV2 / logAppendBlockV2 (crazyflie-firmware 2a18fc29): a create claims
+        the id first (log.c:376), then appends variable by variable (log.c:415-458); an error on
+        the way (E2BIG :423, ENOMEM when the ops pool is spent :430, ENOENT :439) returns with the
+        block kept half-filled, and a create of that id again answers EEXIST (:368), which cflib
+        takes for success (cflib log.py: error_status == EEXIST starts the block)."""
         if create and bid in self._blocks:
             return errno.EEXIST
+        if create and self.opt.log_create_error is not None:
+            return self.opt.log_create_error  # before the id is claimed (:374, no free block)
         if not create and bid not in self._blocks:
             return errno.ENOENT
-        new = []
+        block = self._blocks.setdefault(bid, _Block([]))
         for i in range(0, len(items) - 2, 3):
             type_byte = items[i]
             ident = struct.unpack("<H", items[i + 1:i + 3])[0]
+            fetch = type_byte & 0x0F
+            size = sum(struct.calcsize(LOG_TYPE_FMT[t]) for t, _ in block.variables)
+            if size + struct.calcsize(LOG_TYPE_FMT[fetch]) > MAX_LOG_DATA_BYTES:
+                return errno.E2BIG
+            if self._ops_used() >= self.opt.log_ops_pool:
+                return errno.ENOMEM
             if ident >= len(self._log_toc):
                 return errno.ENOENT
-            new.append((type_byte & 0x0F, ident))
-        block = self._blocks.get(bid) or _Block([])
-        size = sum(struct.calcsize(LOG_TYPE_FMT[t]) for t, _ in block.variables + new)
-        if size > MAX_LOG_DATA_BYTES:
-            return errno.E2BIG
-        block.variables.extend(new)
-        self._blocks[bid] = block
+            block.variables.append((fetch, ident))
         return 0
+
+    def _ops_used(self) -> int:
+        return sum(len(b.variables) for b in self._blocks.values())
 
     def _stream_due(self) -> float:
         """Send every block packet that is due; return the wait until the next one."""
@@ -559,6 +621,10 @@ class FakeCrazyflie:
     def _send_block(self, bid: int, block: _Block) -> None:
         values = self._log_values()
         tick = self.tick_ms(block.next_due_s)  # the block timer's tick, not when this thread got to it
+        if self.opt.tick_jitter_ms:
+            # log.c:568 stamps the packet when the log task runs the block, after its timer fired,
+            # at a priority below the stabilizer's: up to tick_jitter_ms later.
+            tick = (tick + self._rng.randint(0, self.opt.tick_jitter_ms)) % (1 << 24)
         payload = bytes([bid, tick & 0xFF, (tick >> 8) & 0xFF, (tick >> 16) & 0xFF])
         for t, ident in block.variables:
             name = self._log_toc[ident][0]
@@ -616,6 +682,15 @@ class FakeCrazyflie:
     def _set_phase(self, phase: str) -> None:
         self.phase = phase
         self._phase_t_s = self.now_s()
+        if phase == self.opt.reboot_on_phase:
+            self._reboot()
+            return
+        outage = self.opt.outage_on_phase
+        if outage is not None and outage[0] == phase and not self._silent:
+            with self.lock:
+                self.actions.append(("outage", phase))
+            self._outage_until_s = self.now_s() + outage[1]
+            self._silent = True
         if phase in ("perched", "abort"):
             self._end_t_s = self.now_s()
             self._set_param_by_app("flipflap.go", 0)
@@ -626,6 +701,11 @@ class FakeCrazyflie:
 
     def _step_app(self) -> None:
         now = self.now_s()
+        if self._outage_until_s is not None and now >= self._outage_until_s:
+            self._outage_until_s = None
+            self._silent = False
+            with self.lock:
+                self.actions.append(("outage_end", self.phase))
         if now >= self._next_app_tick_s:
             self._next_app_tick_s = now + APP_TICK_S
             if self._dirty and self.opt.app:
