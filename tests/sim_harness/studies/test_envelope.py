@@ -166,7 +166,10 @@ def test_that_v90_is_never_above_v50(seed: int) -> None:
     where90 = v90.estimate_mps if v90.censored == "" else place.get(v90.censored)
     where50 = v50.estimate_mps if v50.censored == "" else place.get(v50.censored)
     if v90.censored == "never":
-        assert max(rates_seen) < 0.9 and v90.peak_mps != speeds[0]
+        # the best point is not the slowest; its rate is under the target, or the fit's fall crosses
+        # the target before the slowest speed (a window's top: going slower leaves it)
+        assert v90.peak_mps != speeds[0]
+        assert max(rates_seen) < 0.9 or v90.peak_mps != speeds[-1]
     if v90.censored == "below":
         assert v90.peak_mps == speeds[0] and rates_seen[0] < 0.9
     if v50.censored == "never":
