@@ -31,7 +31,7 @@ def _served(tmp_path: Path, contents: dict[str, bytes]) -> tuple[str, tuple[ff.F
 
 
 def test_that_the_published_fixtures_name_a_commit_path_size_and_sha256_each():
-    assert [f.name for f in ff.FIXTURES] == ["log05", "log00", "log30", "config_example.txt"]
+    assert [f.name for f in ff.FIXTURES] == ["log05", "log00", "log30", "config_example.txt", "data_1901.csv"]
     for f in ff.FIXTURES:
         assert len(f.sha256) == 64 and f.size > 0 and len(f.commit) >= 8
         assert ff.url(f) == f"https://raw.githubusercontent.com/bitcraze/crazyflie-firmware/{f.commit}/{f.path}"
@@ -84,15 +84,18 @@ def test_that_the_command_places_every_file_then_exits_0_and_a_bad_one_exits_2_i
     bad = subprocess.run(run, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
     assert bad.stderr.startswith("fixtures: log05: cannot download ") and "Traceback" not in bad.stderr
-    from logs_fixtures import FIXTURES
+    from logs_fixtures import FIXTURES, FLIGHT_CSV
 
-    if not all((FIXTURES / f.name).is_file() for f in ff.FIXTURES):
+    def local(f: ff.Fixture) -> Path:
+        return FLIGHT_CSV if f.name == FLIGHT_CSV.name else FIXTURES / f.name
+
+    if not all(local(f).is_file() for f in ff.FIXTURES):
         pytest.skip(f"the real logs are not in {FIXTURES} (make fixtures) to serve them locally")
     mirror = tmp_path / "mirror"
     for f in ff.FIXTURES:
         (mirror / f.commit / f.path).parent.mkdir(parents=True, exist_ok=True)
-        (mirror / f.commit / f.path).write_bytes((FIXTURES / f.name).read_bytes())
+        (mirror / f.commit / f.path).write_bytes(local(f).read_bytes())
     good = subprocess.run([*run[:-1], mirror.as_uri()], capture_output=True, text=True, timeout=120)
     assert good.returncode == 0, good.stderr
     assert sorted(p.name for p in dest.iterdir()) == sorted(f.name for f in ff.FIXTURES)
-    assert f"fixtures: all 4 files in {dest}" in good.stdout
+    assert f"fixtures: all {len(ff.FIXTURES)} files in {dest}" in good.stdout

@@ -1,4 +1,4 @@
-"""`make fixtures`: the real uSD logs the tests read, from their public source, checked by sha256.
+"""`make fixtures`: the real uSD logs (and the 500 Hz flight CSV) the tests read, from their public source, checked by sha256.
 
     python tests/support/fetch_fixtures.py [--dest DIR] [--base-url URL]
 
@@ -41,7 +41,8 @@ class Fixture:
 
 
 # Commits: log05 on master, log00 on rik/lh_data_tools_dump, log30 on rik/lighthouse-ekf-orientation
-# (the commit that added blob 61b4f768), the config at the pinned firmware commit 2a18fc29.
+# (the commit that added blob 61b4f768), the config at the pinned firmware commit 2a18fc29, the 500 Hz
+# flight CSV (tools/param_est) at the commit that added it ("INDI position controller").
 FIXTURES: tuple[Fixture, ...] = (
     Fixture("log05", "d5709cdb62dd3309bc257a4a4c04e978d814980e", "test_python/fixtures/kalman_core/log05",
             579402, "465a92a058fd8cc3726e76cb0b558f6faa56d881fea06d13186053149b842341"),
@@ -51,6 +52,8 @@ FIXTURES: tuple[Fixture, ...] = (
             3371455, "00dd060895505295907ff71136a79aaa06eacf862d8fdadfd26ea15d2ccab295"),
     Fixture("config_example.txt", "2a18fc29", "tools/usdlog/config.txt",
             429, "faf41a7db6833adc870623d3b43c5690d49175e905cf57d9b5869bd196833e02"),
+    Fixture("data_1901.csv", "c4beeafb6b57a24f410a5dfcbe256f8d9155e5f0", "tools/param_est/data_1901.csv",
+            1901255, "a1b774f5845f51487e483702bb87b94c78a880f547b5dce167bb501b254b8f4c"),
 )
 
 

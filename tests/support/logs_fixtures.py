@@ -19,9 +19,11 @@ FIXTURES = Path(os.environ.get(FIXTURES_ENV) or (_SHARED if _SHARED.is_dir() els
 #: One line for a test that needs a real log and does not find it.
 HOW_TO_GET = f"run `make fixtures` to download the real logs, or set {FIXTURES_ENV} to their folder"
 #: The real 500 Hz flight (Bitcraze's tools/param_est/data_1901.csv, not part of the repository): the
-#: file named by FLIPFLAP_FLIGHT_CSV, else ../shared/flight-csv/data_1901.csv beside the project root.
+#: file named by FLIPFLAP_FLIGHT_CSV, else ../shared/flight-csv/data_1901.csv beside the project root
+#: when it exists, else data_1901.csv in the fixtures folder (where `make fixtures` puts it).
 FLIGHT_CSV_ENV = "FLIPFLAP_FLIGHT_CSV"
-FLIGHT_CSV = Path(os.environ.get(FLIGHT_CSV_ENV) or PROJECT_ROOT / ".." / "shared" / "flight-csv" / "data_1901.csv")
+_SHARED_CSV = PROJECT_ROOT / ".." / "shared" / "flight-csv" / "data_1901.csv"
+FLIGHT_CSV = Path(os.environ.get(FLIGHT_CSV_ENV) or (_SHARED_CSV if _SHARED_CSV.is_file() else FIXTURES / "data_1901.csv"))
 
 # Every descriptor type, an id > 255 and fixedFrequency (0xFFFF).
 ALL_TYPES = (
@@ -53,7 +55,7 @@ def all_type_records(version: int = 2, n: int = 40) -> list[tuple[int, int, tupl
 
 def flight_csv() -> Path:
     if not FLIGHT_CSV.is_file():
-        pytest.skip(f"real flight CSV {FLIGHT_CSV} not found (set {FLIGHT_CSV_ENV} to the file)")
+        pytest.skip(f"real flight CSV {FLIGHT_CSV} not found: run `make fixtures`, or set {FLIGHT_CSV_ENV} to the file")
     return FLIGHT_CSV
 
 
