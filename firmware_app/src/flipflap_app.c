@@ -108,7 +108,7 @@ static const char *const refusalTexts[FLIPFLAP_REFUSED_COUNT] = {
   "no valid params",
   "a Crazyflie 2.1 Brushless: its motors idle when off",
   "stabilizer.controller is not the flipflap (out-of-tree) controller",
-  "the supervisor does not say flying (take off first, or flipflap.bench=1 with propellers off)",
+  "not flying: the supervisor says so, or no thrust above idle for 100 ms (take off first, or flipflap.bench=1 with propellers off)",
   "a client is streaming setpoints (stop it, or send notify_setpoint_stop)",
   "motorPowerSet.enable overrides the motors",
   "the previous maneuver has not been handed back yet",
@@ -212,7 +212,9 @@ static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status, b
     return FLIPFLAP_REFUSED_CONTROLLER;
   }
   // supervisorCanFly() is true on the floor too (ReadyToFly, Landed: supervisor.c:132-140).
-  if (!supervisorCanFly() || (!supervisorIsFlying() && !(benchAllowed && flipflapParamsBench() != 0u))) {
+  const bool thrustRecent = atomic_load(&flipflapHandoffShared()->quietMs) < FLIPFLAP_APP_THRUST_RECENT_MS;
+  const bool flying = supervisorIsFlying() && thrustRecent;
+  if (!supervisorCanFly() || (!flying && !(benchAllowed && flipflapParamsBench() != 0u))) {
     return FLIPFLAP_REFUSED_NOT_FLYING;
   }
   if (flipflapAppClientAbove() && commanderGetInactivityTime() < FLIPFLAP_APP_CLIENT_RECENT_MS) {

@@ -63,6 +63,14 @@
  */
 #define FLIPFLAP_APP_CLIENT_RECENT_MS 500u
 /**
+ * go needs thrust above idle commanded within this [ms]. supervisorIsFlying() stays true for 2 s
+ * after the last motor above idle (IS_FLYING_HYSTERESIS_THRESHOLD, supervisor.c:56, 278-301), so a
+ * go after a high-level stop or a client's stop would start the dash from the floor. A hovering
+ * vehicle's controller commands thrust on every 1 ms sample; 100 ms is ten attitude-loop periods,
+ * while a vehicle whose motors stopped 100 ms ago has fallen g t^2 / 2 = 5 cm and is no longer flying.
+ */
+#define FLIPFLAP_APP_THRUST_RECENT_MS 100u
+/**
  * Level attitude setpoint fed before the START [ms]. The stock PID resets its
  * attitude and rate integrators when the setpoint's modes change
  * (controller_pid.c:66-83); from a high-level, flow-deck or lighthouse hover

@@ -76,6 +76,7 @@ static float hoverMean;      // thrust command 0..65535, mean of ordinary flight
 static uint32_t hoverSamples; // samples in hoverMean, saturating
 static uint32_t probeLeft;   // samples of the motor-cut probe still to cut (0: none)
 static uint32_t stillMs;     // ms of ordinary flight level and still, saturating
+static uint32_t quietMs;     // ms since this controller last commanded thrust above idle, saturating
 static bool haveTick;        // tick/lastStep/lastUs hold the previous 100 Hz tick
 static uint32_t tick;        // 100 Hz ticks, counted from the step counter's differences (wraps mod 2^32)
 static stabilizerStep_t lastStep;
@@ -320,6 +321,7 @@ void controllerOutOfTreeInit(void)
   hoverSamples = 0u;
   probeLeft = 0u;
   stillMs = 0u;
+  quietMs = FLIPFLAP_QUIET_MS_MAX;
   atomic_store(&flipflapHandoffShared()->probeLeftMs, 0u);
   haveTick = false;
   beat = 0;
@@ -357,6 +359,25 @@ static void flipflapControllerTrackHover(const state_t *state)
     heightMm = (int)FLIPFLAP_HEIGHT_MM_LIMIT;
   }
   atomic_store(&flipflapHandoffShared()->heightMm, heightMm);
+}
+
+/*
+ * Thrust above idle in the command this sample gives the motors: the supervisor's own test of
+ * flying (isFlyingCheck, supervisor.c:278-301), without its 2 s hysteresis. The brushed motors'
+ * idle thrust is 0 (DEFAULT_IDLE_THRUST, power_distribution_quadrotor.c:43-49).
+ */
+static void flipflapControllerTrackThrust(const control_t *control)
+{
+  bool thrust = false;
+  if (control->controlMode == controlModeForce) {
+    for (int i = 0; i < STABILIZER_NR_OF_MOTORS; i++) {
+      thrust = thrust || (control->normalizedForces[i] > 0.0f);
+    }
+  } else {
+    thrust = control->thrust > 0.0f;
+  }
+  quietMs = thrust ? 0u : ((quietMs < FLIPFLAP_QUIET_MS_MAX) ? quietMs + 1u : quietMs);
+  atomic_store(&flipflapHandoffShared()->quietMs, (unsigned int)quietMs);
 }
 
 bool controllerOutOfTreeTest(void)
@@ -450,6 +471,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
                                        : hoverMean + (control->thrust - hoverMean) * FLIPFLAP_HOVER_MEAN_GAIN;
       hoverSamples = (hoverSamples < UINT32_MAX) ? hoverSamples + 1u : hoverSamples;
     }
+    flipflapControllerTrackThrust(control);
     return;
   }
 
@@ -482,6 +504,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
       flipflapControlOff(control);
       break;
   }
+  flipflapControllerTrackThrust(control);
 }
 
 const ffOutput_t *flipflapControllerOutput(void)

@@ -56,6 +56,8 @@ typedef struct {
 /** Console notes the controller leaves for the app task (never printed at 1 kHz). */
 #define FLIPFLAP_NOTE_REINIT 0x1u           /* re-initialised during a maneuver: motors off */
 #define FLIPFLAP_NOTE_DEFAULTS_REFUSED 0x2u /* the core refused its default config */
+/** quietMs saturates here [ms]: any value at or above it is "never" for the app's checks. */
+#define FLIPFLAP_QUIET_MS_MAX 65535u
 
 typedef struct {
   atomic_uint postSeq;    /* app: incremented after request and config are written */
@@ -68,6 +70,7 @@ typedef struct {
   atomic_uint probeCuts;    /* controller: probe cuts begun since boot */
   atomic_uint probeCutUs;   /* controller: usecTimestamp() of the latest cut's first sample, low 32 bits */
   atomic_uint stillMs;      /* controller: ms of ordinary flight level and still (probe precondition), saturating */
+  atomic_uint quietMs;      /* controller: ms since it last commanded thrust above idle, saturating */
   atomic_int heightMm;      /* controller: stateEstimate.z [mm], saturated; INT_MIN when not finite */
   atomic_uint hoverThrust;  /* controller: mean thrust command (0..65535) of ordinary flight before START */
   atomic_uint notes;        /* controller sets FLIPFLAP_NOTE_* bits, the app clears them */

@@ -467,8 +467,9 @@ static void test_that_the_tumble_check_is_restored_after_every_ending(void)
 static void test_that_a_silent_controller_ends_the_maneuver_and_restores_the_tumble_check(void)
 {
   boot();
-  model.controllerSilent = true;
+  modelRunMs(20);  /* flying: the controller has commanded hover thrust (go's thrust check) */
   CHECK(modelParamWrite("flipflap", "go", 1));
+  model.controllerSilent = true;
   modelRunMs(FLIPFLAP_APP_PREFEED_MS + 10u + FLIPFLAP_APP_ACK_TIMEOUT_MS + 20u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == FLIPFLAP_END_CONTROLLER);

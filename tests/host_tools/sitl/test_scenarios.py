@@ -157,3 +157,11 @@ def test_that_a_bad_scenario_is_one_line_naming_the_field_and_exit_2(tmp_path: P
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and str(path) in lines[0], done.stderr
+
+
+def test_that_go_in_the_supervisors_2_s_flying_hysteresis_after_a_stop_is_refused() -> None:
+    # hl stop at 0.1 s (motors off), go at 1.5 s: supervisorIsFlying() still says flying (supervisor.c:56)
+    out = sitl("go_after_stop.json")
+    assert out["refused"] == "not_flying"
+    assert [p["phase"] for p in out["phases"]] == ["idle"]
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 0.2)
