@@ -64,6 +64,7 @@ static struct {
   bool stopWanted;      // post a STOP as soon as the slot is free
   bool resetWanted;     // post a RESET as soon as the slot is free
   bool tumbleSaved;
+  bool tumbleOff;       // the app turned supervisor.tmblChckEn off at the impact
   int tumbleValue;      // supervisor.tmblChckEn before the maneuver
   bool plannerFlew;     // the high-level planner flew the vehicle when go came
   bool bench;           // the maneuver runs in bench mode
@@ -168,6 +169,7 @@ static void flipflapAppRestoreTumble(void)
   if (app.tumbleSaved) {
     paramSetInt(tumbleId, app.tumbleValue);
     app.tumbleSaved = false;
+    app.tumbleOff = false;
   }
 }
 
@@ -335,9 +337,11 @@ static void flipflapAppStart(uint32_t nowMs)
 {
   const ffConfig_t *config = flipflapParamsConfig();
   const ffParams_t *params = flipflapParamsValid();
+  // Saved here, turned off only at the impact (flipflapAppTumbleOffOnTheWall): in the approach a
+  // vehicle that tumbles (a propeller strike, a gust) is the supervisor's to stop.
   app.tumbleValue = paramGetInt(tumbleId);
   app.tumbleSaved = true;
-  paramSetInt(tumbleId, 0);
+  app.tumbleOff = false;
 
   flipflapSetpointAttitude(&app.setpoint, -params->approachPitch_deg, (float)config->approachThrust);
   const float total_s = params->approachDuration_s + params->flipTimeout_s + params->flapTimeout_s;
@@ -453,6 +457,23 @@ static flipflapEnd_t flipflapAppEndOfCause(uint8_t cause)
   }
 }
 
+/*
+ * On the wall the vehicle pitches past 90 deg on purpose, which the supervisor's tumble check
+ * takes for a crash: upside down (acc.z < -0.2 g) for 100 ms, or tilted past 60 deg (acc.z < 0.5 g)
+ * for 1 s (supervisor.c:311-359, platform_defaults.h:157-171). The check is turned off at the
+ * first app tick that sees the impact, at most 20 ms after it (the core's 10 ms tick, then the
+ * app's): the flip reaches upside down after that, and the check needs 100 ms of it more.
+ */
+static void flipflapAppTumbleOffOnTheWall(const flipflapStatus_t *status)
+{
+  const bool onTheWall = (status->phase == FF_PHASE_IMPACT) || (status->phase == FF_PHASE_FLIP) ||
+                         (status->phase == FF_PHASE_FLAP) || (status->phase == FF_PHASE_PERCHED);
+  if (onTheWall && app.tumbleSaved && !app.tumbleOff) {
+    paramSetInt(tumbleId, 0);
+    app.tumbleOff = true;
+  }
+}
+
 static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t nowMs)
 {
   if (!app.startTaken) {
@@ -465,6 +486,9 @@ static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t 
     }
   }
   const bool started = app.startTaken && status->active;
+  if (started) {
+    flipflapAppTumbleOffOnTheWall(status);
+  }
   const flipflapEnd_t caused = started ? flipflapAppEndOfCause(status->cause) : FLIPFLAP_END_NONE;
 
   if (started && status->handedBack) {

@@ -314,7 +314,7 @@ static void test_that_a_full_maneuver_perches_with_the_rear_pair_in_flap(void)
 
   startManeuver();
   CHECK(phase() == FF_PHASE_APPROACH);
-  CHECK(tumble() == 0.0);
+  CHECK(tumble() == 1.0); /* the supervisor's tumble check guards the approach ... */
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
   const int pidBefore = model.pidCalls;
   modelRunMs(10);
@@ -326,6 +326,7 @@ static void test_that_a_full_maneuver_perches_with_the_rear_pair_in_flap(void)
   CHECK(phase() == FF_PHASE_FLIP);
   CHECK(modelMotorsOff());
   CHECK(flipflapControllerOutput()->impactTick != 0u);
+  CHECK(tumble() == 0.0); /* ... and is off from the impact: the flip turns the vehicle over */
 
   flipThenSwing();
   CHECK(runUntilEnding(1000) < 1000);
@@ -404,7 +405,7 @@ static void endWithTumbleCheck(double tumbleBefore, void (*ending)(void), flipfl
   boot();
   CHECK(modelParamWrite("supervisor", "tmblChckEn", tumbleBefore));
   startManeuver();
-  CHECK(tumble() == 0.0);
+  CHECK(tumble() == tumbleBefore); /* untouched in the approach */
   ending();
   modelRunMs(50);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);

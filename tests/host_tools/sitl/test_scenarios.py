@@ -165,3 +165,10 @@ def test_that_go_in_the_supervisors_2_s_flying_hysteresis_after_a_stop_is_refuse
     assert out["refused"] == "not_flying"
     assert [p["phase"] for p in out["phases"]] == ["idle"]
     assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 0.2)
+
+
+def test_that_a_vehicle_upside_down_in_the_approach_is_stopped_by_the_supervisors_tumble_check() -> None:
+    # upside down 0.5 s into the approach: the check stays on until the impact (100 ms upside down, supervisor.c:345-348)
+    out = sitl("tumble_in_approach.json")
+    assert out["end"]["reason"] == "supervisor"
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= PREFEED_S + 0.5 + 0.1 + 0.05)
