@@ -562,7 +562,13 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
       (void)crtpCommanderHighLevelLandWithVelocity(0.0f, 0.0f, false);
       DEBUG_PRINT("missed wall: landing with the high-level planner\n");
     } else {
-      DEBUG_PRINT("missed wall: hovering level until the client sends a setpoint\n");
+      // No planner to land it, and no height to descend by (without a deck stateEstimate.z is the
+      // barometer's): hovering on open-loop in altitude drifts up or down without bound. The feed
+      // stops and the level setpoint ages as a lost client's would: the supervisor holds it level
+      // from 0.5 s and stops the motors at 2 s (supervisor.c:58-59, 481-487,
+      // supervisor_state_machine.c:286-295), unless a client sends setpoints before then.
+      DEBUG_PRINT("missed wall: feed stopped, motors off in 2 s unless a client sends setpoints\n");
+      flipflapAppHandBack(FLIPFLAP_END_NONE);
     }
   }
 }

@@ -172,3 +172,15 @@ def test_that_a_vehicle_upside_down_in_the_approach_is_stopped_by_the_supervisor
     out = sitl("tumble_in_approach.json")
     assert out["end"]["reason"] == "supervisor"
     assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= PREFEED_S + 0.5 + 0.1 + 0.05)
+
+
+def test_that_a_missed_wall_without_a_planner_holds_level_then_ages_out_like_a_lost_client() -> None:
+    # a client flew it (no planner to land it): 1 s level hold, then the feed stops and the supervisor's
+    # 2 s commander watchdog stops the motors (supervisor.c:58-59) instead of hovering open-loop forever
+    out = sitl("missed_wall_no_planner.json")
+    assert out["end"]["reason"] == "missed_wall"
+    t_end = out["end"]["t_s"]
+    held = [row for row in out["motors"] if t_end < row[0] <= t_end + 1.0]
+    assert held and all(min(row[1:]) > 40000 for row in held)
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= t_end + 1.0 + 2.0 + 0.05)
+    assert any("motors off in 2 s unless a client sends setpoints" in line for line in out["console"])
