@@ -420,9 +420,14 @@ static void flipflapAppPostPending(void)
   }
 }
 
+static bool flipflapAppOtherController(void);
+static void flipflapAppEnterLevel(flipflapEnd_t reason, uint32_t nowMs);
+
 static void flipflapAppPrefeed(uint8_t go, uint32_t nowMs)
 {
-  if (flipflapAppClientAbove()) {
+  if (flipflapAppOtherController()) {
+    flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
+  } else if (flipflapAppClientAbove()) {
     flipflapAppHandBack(FLIPFLAP_END_CLIENT);
   } else if (flipflapAppPlannerActive()) {
     flipflapAppHandBack(FLIPFLAP_END_HIGHLEVEL);
@@ -474,8 +479,38 @@ static void flipflapAppTumbleOffOnTheWall(const flipflapStatus_t *status)
   }
 }
 
+/* The level hold at hover thrust: a missed wall, or another controller selected before the impact. */
+static void flipflapAppEnterLevel(flipflapEnd_t reason, uint32_t nowMs)
+{
+  app.state = FLIPFLAP_APP_LEVEL;
+  app.stateMs = nowMs;
+  app.levelDone = false;
+  flipflapAppRestoreTumble();
+  flipflapAppSetLevel();
+  flipflapAppFeed();
+  flipflapParamsGoReset();
+  flipflapAppSetEnd(reason);
+}
+
+/*
+ * stabilizer.controller switched to another controller before the impact: that controller flies
+ * whatever the commander holds (stabilizer.c:273-276, 335-345), the approach's -30 deg at approach
+ * thrust, and this controller no longer runs, so its START is never taken or its status stops. A
+ * null setpoint there would be motors off at speed; the level setpoint at the hover command is
+ * what any controller flies harmlessly, so the level hold takes over.
+ */
+static bool flipflapAppOtherController(void)
+{
+  return controllerGetType() != ControllerTypeOot;
+}
+
 static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t nowMs)
 {
+  if (flipflapAppOtherController() &&
+      (!app.startTaken || !status->active || status->phase == FF_PHASE_APPROACH || status->phase == FF_PHASE_IDLE)) {
+    flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
+    return;
+  }
   if (!app.startTaken) {
     if (!flipflapHandoffIsPending(flipflapHandoffShared())) {
       app.startTaken = true;
@@ -495,14 +530,7 @@ static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t 
     flipflapAppHandBack(caused);
   } else if (started && status->phase == FF_PHASE_ABORT && status->abortReason == FF_ABORT_APPROACH_TIMEOUT) {
     // The controller flies it level at hover thrust since that tick.
-    app.state = FLIPFLAP_APP_LEVEL;
-    app.stateMs = nowMs;
-    app.levelDone = false;
-    flipflapAppRestoreTumble();
-    flipflapAppSetLevel();
-    flipflapAppFeed();
-    flipflapParamsGoReset();
-    flipflapAppSetEnd(FLIPFLAP_END_MISSED);
+    flipflapAppEnterLevel(FLIPFLAP_END_MISSED, nowMs);
   } else if (caused != FLIPFLAP_END_NONE) {
     flipflapAppEnd(caused, nowMs);
   } else if (flipflapAppClientAbove()) {
@@ -541,7 +569,7 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
 {
   if (status->handedBack) {
     flipflapAppHandBack(FLIPFLAP_END_NONE);
-    DEBUG_PRINT("missed wall: handed back to the %s\n",
+    DEBUG_PRINT("level hold over: handed back to the %s\n",
                 (status->cause == FLIPFLAP_CAUSE_CLIENT) ? "client" : "high-level planner");
     return;
   }
@@ -560,14 +588,18 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
       // A land re-activates a disabled planner from the position it tracked
       // (crtp_commander_high_level.c:359-362, 601-628); velocity 0: its default.
       (void)crtpCommanderHighLevelLandWithVelocity(0.0f, 0.0f, false);
-      DEBUG_PRINT("missed wall: landing with the high-level planner\n");
+      DEBUG_PRINT("level hold over: landing with the high-level planner\n");
+      if (flipflapAppOtherController()) {
+        // This controller no longer runs to see the planner take over and hand back: the app does.
+        flipflapAppHandBack(FLIPFLAP_END_NONE);
+      }
     } else {
       // No planner to land it, and no height to descend by (without a deck stateEstimate.z is the
       // barometer's): hovering on open-loop in altitude drifts up or down without bound. The feed
       // stops and the level setpoint ages as a lost client's would: the supervisor holds it level
       // from 0.5 s and stops the motors at 2 s (supervisor.c:58-59, 481-487,
       // supervisor_state_machine.c:286-295), unless a client sends setpoints before then.
-      DEBUG_PRINT("missed wall: feed stopped, motors off in 2 s unless a client sends setpoints\n");
+      DEBUG_PRINT("level hold over: feed stopped, motors off in 2 s unless a client sends setpoints\n");
       flipflapAppHandBack(FLIPFLAP_END_NONE);
     }
   }
