@@ -434,7 +434,9 @@ static void flipflapAppPrefeed(uint8_t go, uint32_t nowMs)
   } else if (!supervisorCanFly()) {
     flipflapAppEnd(FLIPFLAP_END_SUPERVISOR, nowMs);
   } else if (go == 0u) {
-    flipflapAppEnd(FLIPFLAP_END_STOP, nowMs);
+    // Still a plain hover, nothing to cut: go = 0 (Ctrl-C in flipflap fly) cancels it into the level
+    // hold, which lands it with the planner or hands it back, as after a missed wall.
+    flipflapAppEnterLevel(FLIPFLAP_END_STOP, nowMs);
   } else if (nowMs - app.stateMs >= FLIPFLAP_APP_PREFEED_MS) {
     flipflapAppStart(nowMs);
   } else {
@@ -589,8 +591,9 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
       // (crtp_commander_high_level.c:359-362, 601-628); velocity 0: its default.
       (void)crtpCommanderHighLevelLandWithVelocity(0.0f, 0.0f, false);
       DEBUG_PRINT("level hold over: landing with the high-level planner\n");
-      if (flipflapAppOtherController()) {
-        // This controller no longer runs to see the planner take over and hand back: the app does.
+      if (flipflapAppOtherController() || !status->active) {
+        // No maneuver in this controller (it no longer runs, or the hold began in the pre-feed)
+        // sees the planner take over and hands back: the app does, so the planner's setpoints fly.
         flipflapAppHandBack(FLIPFLAP_END_NONE);
       }
     } else {

@@ -197,3 +197,12 @@ def test_that_a_controller_switched_before_the_impact_flies_a_level_hover_then_t
     hover = [row for row in out["motors"] if switch_s + 0.02 <= row[0] <= switch_s + 1.0]
     assert hover and all(min(row[1:]) > 40000 for row in hover)
     assert any("landing with the high-level planner" in line for line in out["console"])
+
+
+def test_that_go_0_in_the_prefeed_cancels_a_plain_hover_into_the_level_hold_not_a_motor_cut() -> None:
+    out = sitl("stop_in_prefeed.json")
+    assert out["end"]["reason"] == "stop"
+    assert "approach" not in [p["phase"] for p in out["phases"]]
+    hover = [row for row in out["motors"] if 0.12 <= row[0] <= 1.1]
+    assert hover and all(min(row[1:]) > 40000 for row in hover)
+    assert any("landing with the high-level planner" in line for line in out["console"])
