@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _summary(path: Path, outcome: dict[str, Any]) -> str:
     lines = [f"{path}: refused: {outcome['refused'] or 'no'}"]
+    # A param write the app refused (out of range: the old value kept) changes what flew: never hidden.
+    lines += [f"  console: {line}" for line in outcome["console"] if "refused" in line]
     lines += [f"  {p['t_s']:7.3f} s  {p['phase']}" for p in outcome["phases"]]
     end = outcome["end"]
     if end is None:

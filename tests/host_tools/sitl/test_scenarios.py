@@ -206,3 +206,9 @@ def test_that_go_0_in_the_prefeed_cancels_a_plain_hover_into_the_level_hold_not_
     hover = [row for row in out["motors"] if 0.12 <= row[0] <= 1.1]
     assert hover and all(min(row[1:]) > 40000 for row in hover)
     assert any("landing with the high-level planner" in line for line in out["console"])
+
+
+def test_that_the_text_output_shows_a_refused_param_write_and_the_value_kept() -> None:
+    done = run_cli(str(SCENARIOS / "param_refused.json"))
+    assert done.returncode == 0, done.stderr
+    assert "flipflap.pitch = 400.000 refused" in done.stdout and "kept 30.000" in done.stdout
