@@ -324,6 +324,7 @@ static void flipflapAppBegin(const flipflapStatus_t *status, uint32_t nowMs)
   commanderRelaxPriority();
   flipflapAppSetLevel();
   flipflapAppFeed();
+  (void)atomic_exchange(&flipflapHandoffShared()->sideAccPeakMg, 0u);  // the pre-feed's own hits only
   app.state = FLIPFLAP_APP_PREFEED;
   app.stateMs = nowMs;
   app.stopWanted = false;
@@ -423,10 +424,25 @@ static void flipflapAppPostPending(void)
 static bool flipflapAppOtherController(void);
 static void flipflapAppEnterLevel(flipflapEnd_t reason, uint32_t nowMs);
 
+/*
+ * A hit outside the approach, seen by the controller on any 1 kHz sample since the app's last tick
+ * (flipflapControllerTrackSideAcc): above flipflap.impactAcc, the approach detector's own threshold.
+ */
+static bool flipflapAppHitSeen(void)
+{
+  const unsigned int peakMg = atomic_exchange(&flipflapHandoffShared()->sideAccPeakMg, 0u);
+  const ffParams_t *params = flipflapParamsValid();
+  return params != NULL && (float)peakMg > params->impactAcc_g * 1000.0f;
+}
+
 static void flipflapAppPrefeed(uint8_t go, uint32_t nowMs)
 {
   if (flipflapAppOtherController()) {
     flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
+  } else if (flipflapAppHitSeen()) {
+    // Something hit the vehicle while it hovers: no dash after it. Still a hover: nothing to cut.
+    DEBUG_PRINT("a hit in the pre-feed: start cancelled\n");
+    flipflapAppEnterLevel(FLIPFLAP_END_ABORT, nowMs);
   } else if (flipflapAppClientAbove()) {
     flipflapAppHandBack(FLIPFLAP_END_CLIENT);
   } else if (flipflapAppPlannerActive()) {
@@ -487,6 +503,8 @@ static void flipflapAppEnterLevel(flipflapEnd_t reason, uint32_t nowMs)
   app.state = FLIPFLAP_APP_LEVEL;
   app.stateMs = nowMs;
   app.levelDone = false;
+  // The approach's own readings (its impact, the hit that cancelled a pre-feed) are not the hold's.
+  (void)atomic_exchange(&flipflapHandoffShared()->sideAccPeakMg, 0u);
   flipflapAppRestoreTumble();
   flipflapAppSetLevel();
   flipflapAppFeed();
@@ -580,6 +598,15 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
     app.stateMs = nowMs;
     flipflapSetpointNull(&app.setpoint);
     flipflapAppFeedEnding();
+    return;
+  }
+  if (flipflapAppHitSeen() && app.lastEnd == FLIPFLAP_END_MISSED) {
+    // After a missed wall (a hold begun in the pre-feed is a plain hover, as the firmware flies one):
+    // hover thrust pressed on whatever it hit (a missed wall's wall, met late) is the propellers on
+    // it: motors off, as a hit in the approach is, at the approach detector's threshold. Not
+    // measured on real level holds: a false cut here is a fall from hover (docs/safety.md).
+    DEBUG_PRINT("a hit in the level hold: motors off\n");
+    flipflapAppEnd(FLIPFLAP_END_ABORT, nowMs);
     return;
   }
   flipflapAppFeed();

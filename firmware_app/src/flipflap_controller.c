@@ -380,6 +380,30 @@ static void flipflapControllerTrackThrust(const control_t *control)
   atomic_store(&flipflapHandoffShared()->quietMs, (unsigned int)quietMs);
 }
 
+/*
+ * Hits outside the approach (the pre-feed, the level hold, ordinary flight): the largest horizontal
+ * specific force of any 1 kHz sample, max-held for the app task, which takes it every 10 ms (a hit
+ * lasts 3-20 ms: docs/detector.md). Level hover reads about 0 g on body x and y (only drag and the
+ * IMU's offset from the centre of mass), so the reading itself is the detector's deceleration
+ * statistic there (its running mean, about 0 g level). Written so a NaN reads as the peak's top.
+ */
+static void flipflapControllerTrackSideAcc(const sensorData_t *sensors)
+{
+  const float xMg = sensors->acc.axis[0] * 1000.0f;
+  const float yMg = sensors->acc.axis[1] * 1000.0f;
+  const float limit = (float)FLIPFLAP_SIDE_ACC_PEAK_MAX_MG;
+  unsigned int sample = FLIPFLAP_SIDE_ACC_PEAK_MAX_MG;
+  if (xMg < limit && xMg > -limit && yMg < limit && yMg > -limit) {
+    const float xAbs = (xMg < 0.0f) ? -xMg : xMg;
+    const float yAbs = (yMg < 0.0f) ? -yMg : yMg;
+    sample = (unsigned int)((xAbs > yAbs) ? xAbs : yAbs);  // truncated toward 0: at most 1 mg low
+  }
+  unsigned int peak = atomic_load(&flipflapHandoffShared()->sideAccPeakMg);
+  // The app only ever lowers it to 0: a compare-exchange loop keeps the larger of the two.
+  while (sample > peak && !atomic_compare_exchange_weak(&flipflapHandoffShared()->sideAccPeakMg, &peak, sample)) {
+  }
+}
+
 bool controllerOutOfTreeTest(void)
 {
   return controllerPidTest();
@@ -440,6 +464,9 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
     flipflapControllerLatchStop(FLIPFLAP_CAUSE_FREE_FALL);
   }
   flipflapControllerTrackHover(state);
+  if (!active || flipflapControllerIsLevelHold()) {
+    flipflapControllerTrackSideAcc(sensors);
+  }
   // The cut watch: the detector on every 1 kHz sample cuts the motors on the
   // sample that shows the hit; the core confirms it at its next tick.
   bool watchCut = false;

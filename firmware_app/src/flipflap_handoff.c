@@ -41,6 +41,7 @@ void flipflapHandoffInit(flipflapHandoff_t *handoff)
   atomic_init(&handoff->probeCutUs, 0u);
   atomic_init(&handoff->stillMs, 0u);
   atomic_init(&handoff->quietMs, FLIPFLAP_QUIET_MS_MAX);
+  atomic_init(&handoff->sideAccPeakMg, 0u);
   atomic_init(&handoff->heightMm, 0);
   atomic_init(&handoff->phaseHead, 0u);
   atomic_init(&handoff->phaseTail, 0u);

@@ -58,6 +58,8 @@ typedef struct {
 #define FLIPFLAP_NOTE_DEFAULTS_REFUSED 0x2u /* the core refused its default config */
 /** quietMs saturates here [ms]: any value at or above it is "never" for the app's checks. */
 #define FLIPFLAP_QUIET_MS_MAX 65535u
+/** sideAccPeakMg saturates here [mg] (a NaN sample reads as this): past any sensor's 24 g range. */
+#define FLIPFLAP_SIDE_ACC_PEAK_MAX_MG 65535u
 
 typedef struct {
   atomic_uint postSeq;    /* app: incremented after request and config are written */
@@ -71,6 +73,7 @@ typedef struct {
   atomic_uint probeCutUs;   /* controller: usecTimestamp() of the latest cut's first sample, low 32 bits */
   atomic_uint stillMs;      /* controller: ms of ordinary flight level and still (probe precondition), saturating */
   atomic_uint quietMs;      /* controller: ms since it last commanded thrust above idle, saturating */
+  atomic_uint sideAccPeakMg; /* controller: max |acc.x|, |acc.y| [mg] outside the approach since the app took it, saturating */
   atomic_int heightMm;      /* controller: stateEstimate.z [mm], saturated; INT_MIN when not finite */
   atomic_uint hoverThrust;  /* controller: mean thrust command (0..65535) of ordinary flight before START */
   atomic_uint notes;        /* controller sets FLIPFLAP_NOTE_* bits, the app clears them */

@@ -212,3 +212,18 @@ def test_that_the_text_output_shows_a_refused_param_write_and_the_value_kept() -
     done = run_cli(str(SCENARIOS / "param_refused.json"))
     assert done.returncode == 0, done.stderr
     assert "flipflap.pitch = 400.000 refused" in done.stdout and "kept 30.000" in done.stdout
+
+
+def test_that_a_hit_in_the_prefeed_cancels_the_start_and_keeps_the_hover() -> None:
+    out = sitl("hit_in_prefeed.json")  # 8 g on body x at 0.1 s, 20 ms
+    assert "approach" not in [p["phase"] for p in out["phases"]]
+    assert any("a hit in the pre-feed: start cancelled" in line for line in out["console"])
+    hover = [row for row in out["motors"] if 0.12 <= row[0] <= 1.1]
+    assert hover and all(min(row[1:]) > 40000 for row in hover)
+
+
+def test_that_a_hit_in_a_missed_walls_level_hold_stops_the_motors_within_a_tick() -> None:
+    out = sitl("hit_in_level_hold.json")  # the hold from 2.52 s; 8 g on body x at 3.2 s
+    assert out["end"]["reason"] == "missed_wall"
+    assert any("a hit in the level hold: motors off" in line for line in out["console"])
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 3.2 + 0.02)
