@@ -551,6 +551,9 @@ static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t 
   } else if (started && status->phase == FF_PHASE_ABORT && status->abortReason == FF_ABORT_APPROACH_TIMEOUT) {
     // The controller flies it level at hover thrust since that tick.
     flipflapAppEnterLevel(FLIPFLAP_END_MISSED, nowMs);
+  } else if (app.startTaken && status->cause == FLIPFLAP_CAUSE_REINIT_LEVEL) {
+    // Re-initialised in the approach (stabilizer.controller written 0): flown level at hover thrust.
+    flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
   } else if (caused != FLIPFLAP_END_NONE) {
     flipflapAppEnd(caused, nowMs);
   } else if (flipflapAppClientAbove()) {

@@ -68,6 +68,7 @@ static uint16_t beat;        // 100 Hz ticks stepped (status word, wraps at 3276
 static uint8_t lastPhase;    // phase of the previous tick, for the phase events
 static bool stopLatched;     // a refusal was seen during a maneuver: stop at the next tick
 static bool lost;            // (re)initialised while a maneuver ran: motors off until RESET
+static bool lostLevel;       // ... while it flew the approach or the level hold: level at hover thrust instead
 static bool startLost;       // (re)initialised with a START pending: that START is lost when taken
 static bool handedBack;      // the maneuver ended by handing the motors to the commander's setpoint
 static uint8_t cause;        // flipflapCause_t latched with stopLatched or handedBack
@@ -144,7 +145,7 @@ static bool flipflapControllerIsTerminal(uint8_t phase)
 /* A missed wall: the core's approach timeout, flown level at hover thrust until the app hands it back. */
 static bool flipflapControllerIsLevelHold(void)
 {
-  return (held.phase == FF_PHASE_ABORT) && (held.abortReason == FF_ABORT_APPROACH_TIMEOUT);
+  return ((held.phase == FF_PHASE_ABORT) && (held.abortReason == FF_ABORT_APPROACH_TIMEOUT)) || lostLevel;
 }
 
 /* The phases in which the motors fly the commander's kind of setpoint, so handing back drops nothing. */
@@ -200,6 +201,7 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
       (void)ffCoreInit(&core, &startConfig);
       active = true;
       lost = startLost;
+      lostLevel = false;
       stopLatched = startLost;
       cause = startLost ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE;
       handedBack = false;
@@ -215,6 +217,7 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
       active = false;
       stopLatched = false;
       lost = false;
+      lostLevel = false;
       startLost = false;
       handedBack = false;
       cause = FLIPFLAP_CAUSE_NONE;
@@ -296,6 +299,11 @@ void controllerOutOfTreeInit(void)
   // motors off, not fall back to idle while the app's approach setpoint is
   // still in the commander.
   const bool wasActive = active;
+  // In the air at the approach's speed (or level after it), motors off would drop it: the level
+  // setpoint at the hover command instead, which needs none of the core's lost state, until the
+  // app's level hold hands it back.
+  const bool wasFlying = active && !handedBack && !stopLatched &&
+                         ((held.phase == FF_PHASE_APPROACH) || flipflapControllerIsLevelHold());
   // A START the app posted in the <= 10 ms before this re-init is a maneuver
   // too: the app takes "no longer pending" as "taken" and feeds its approach
   // setpoint, so the START must survive and end with motors off when taken.
@@ -311,11 +319,12 @@ void controllerOutOfTreeInit(void)
   memset(&held, 0, sizeof(held));
   flipflapSetpointNull(&nullSetpoint);
   active = wasActive;
-  stopLatched = wasActive;
+  stopLatched = wasActive && !wasFlying;
   lost = wasActive;
+  lostLevel = wasFlying;
   startLost = startPending;
   handedBack = false;
-  cause = wasActive ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE;
+  cause = wasFlying ? FLIPFLAP_CAUSE_REINIT_LEVEL : (wasActive ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE);
   freeFallMs = 0;
   hoverMean = 0.0f;
   hoverSamples = 0u;

@@ -34,7 +34,8 @@ typedef enum {
   FLIPFLAP_CAUSE_SUPERVISOR = 4,  /* the supervisor no longer allows flight */
   FLIPFLAP_CAUSE_SETPOINT = 5,    /* the commander's setpoint went null in the approach */
   FLIPFLAP_CAUSE_REINIT = 6,      /* the controller was re-initialised during the maneuver */
-  FLIPFLAP_CAUSE_COUNT = 7,
+  FLIPFLAP_CAUSE_REINIT_LEVEL = 7, /* ... in the approach or level hold: flown level at the hover command */
+  FLIPFLAP_CAUSE_COUNT = 8,
 } flipflapCause_t;
 
 /** What the controller publishes after each 100 Hz tick, as one word. */

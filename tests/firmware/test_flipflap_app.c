@@ -438,8 +438,10 @@ static void endByNanSensor(void)
 
 static void endByControllerReinit(void)
 {
-  /* stabilizer.controller = 0 (auto) mid-maneuver re-runs the controller's
-   * init: the maneuver ends at once with motors off. */
+  /* stabilizer.controller = 0 (auto) past the approach re-runs the controller's
+   * init: the maneuver ends at once with motors off (in the approach it is
+   * flown level instead: test_that_a_reinit_in_the_approach_flies_level). */
+  hitTheWall();
   controllerOutOfTreeInit();
   modelRunMs(1);
   CHECK(modelMotorsOff());

@@ -187,12 +187,13 @@ def test_that_a_missed_wall_without_a_planner_holds_level_then_ages_out_like_a_l
 
 
 @pytest.mark.parametrize("name, switch_s", [("controller_switch_in_approach.json", PREFEED_S + 0.6),
-                                            ("controller_switch_in_prefeed.json", 0.6)])
+                                            ("controller_switch_in_prefeed.json", 0.6),
+                                            ("controller_reinit_in_approach.json", PREFEED_S + 0.6)])
 def test_that_a_controller_switched_before_the_impact_flies_a_level_hover_then_the_planner_lands(
         name: str, switch_s: float) -> None:
     out = sitl(name)
     assert out["end"]["reason"] == "controller"
-    assert out["end"]["phase"] in ("approach", "idle")
+    assert out["end"]["phase"] in ("approach", "idle", "abort")  # abort: the re-init wiped the core
     # the PID flies the app's level setpoint at the hover command: not motors off at speed
     hover = [row for row in out["motors"] if switch_s + 0.02 <= row[0] <= switch_s + 1.0]
     assert hover and all(min(row[1:]) > 40000 for row in hover)
