@@ -64,6 +64,7 @@ static struct {
   bool stopWanted;      // post a STOP as soon as the slot is free
   bool resetWanted;     // post a RESET as soon as the slot is free
   bool tumbleSaved;
+  bool tumbleOff;       // the app turned supervisor.tmblChckEn off at the impact
   int tumbleValue;      // supervisor.tmblChckEn before the maneuver
   bool plannerFlew;     // the high-level planner flew the vehicle when go came
   bool bench;           // the maneuver runs in bench mode
@@ -108,7 +109,7 @@ static const char *const refusalTexts[FLIPFLAP_REFUSED_COUNT] = {
   "no valid params",
   "a Crazyflie 2.1 Brushless: its motors idle when off",
   "stabilizer.controller is not the flipflap (out-of-tree) controller",
-  "the supervisor does not say flying (take off first, or flipflap.bench=1 with propellers off)",
+  "not flying: the supervisor says so, or no thrust above idle for 100 ms (take off first, or flipflap.bench=1 with propellers off)",
   "a client is streaming setpoints (stop it, or send notify_setpoint_stop)",
   "motorPowerSet.enable overrides the motors",
   "the previous maneuver has not been handed back yet",
@@ -168,6 +169,7 @@ static void flipflapAppRestoreTumble(void)
   if (app.tumbleSaved) {
     paramSetInt(tumbleId, app.tumbleValue);
     app.tumbleSaved = false;
+    app.tumbleOff = false;
   }
 }
 
@@ -212,7 +214,9 @@ static flipflapRefused_t flipflapAppCheckStart(const flipflapStatus_t *status, b
     return FLIPFLAP_REFUSED_CONTROLLER;
   }
   // supervisorCanFly() is true on the floor too (ReadyToFly, Landed: supervisor.c:132-140).
-  if (!supervisorCanFly() || (!supervisorIsFlying() && !(benchAllowed && flipflapParamsBench() != 0u))) {
+  const bool thrustRecent = atomic_load(&flipflapHandoffShared()->quietMs) < FLIPFLAP_APP_THRUST_RECENT_MS;
+  const bool flying = supervisorIsFlying() && thrustRecent;
+  if (!supervisorCanFly() || (!flying && !(benchAllowed && flipflapParamsBench() != 0u))) {
     return FLIPFLAP_REFUSED_NOT_FLYING;
   }
   if (flipflapAppClientAbove() && commanderGetInactivityTime() < FLIPFLAP_APP_CLIENT_RECENT_MS) {
@@ -320,6 +324,7 @@ static void flipflapAppBegin(const flipflapStatus_t *status, uint32_t nowMs)
   commanderRelaxPriority();
   flipflapAppSetLevel();
   flipflapAppFeed();
+  (void)atomic_exchange(&flipflapHandoffShared()->sideAccPeakMg, 0u);  // the pre-feed's own hits only
   app.state = FLIPFLAP_APP_PREFEED;
   app.stateMs = nowMs;
   app.stopWanted = false;
@@ -333,9 +338,11 @@ static void flipflapAppStart(uint32_t nowMs)
 {
   const ffConfig_t *config = flipflapParamsConfig();
   const ffParams_t *params = flipflapParamsValid();
+  // Saved here, turned off only at the impact (flipflapAppTumbleOffOnTheWall): in the approach a
+  // vehicle that tumbles (a propeller strike, a gust) is the supervisor's to stop.
   app.tumbleValue = paramGetInt(tumbleId);
   app.tumbleSaved = true;
-  paramSetInt(tumbleId, 0);
+  app.tumbleOff = false;
 
   flipflapSetpointAttitude(&app.setpoint, -params->approachPitch_deg, (float)config->approachThrust);
   const float total_s = params->approachDuration_s + params->flipTimeout_s + params->flapTimeout_s;
@@ -414,16 +421,38 @@ static void flipflapAppPostPending(void)
   }
 }
 
+static bool flipflapAppOtherController(void);
+static void flipflapAppEnterLevel(flipflapEnd_t reason, uint32_t nowMs);
+
+/*
+ * A hit outside the approach, seen by the controller on any 1 kHz sample since the app's last tick
+ * (flipflapControllerTrackSideAcc): above flipflap.impactAcc, the approach detector's own threshold.
+ */
+static bool flipflapAppHitSeen(void)
+{
+  const unsigned int peakMg = atomic_exchange(&flipflapHandoffShared()->sideAccPeakMg, 0u);
+  const ffParams_t *params = flipflapParamsValid();
+  return params != NULL && (float)peakMg > params->impactAcc_g * 1000.0f;
+}
+
 static void flipflapAppPrefeed(uint8_t go, uint32_t nowMs)
 {
-  if (flipflapAppClientAbove()) {
+  if (flipflapAppOtherController()) {
+    flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
+  } else if (flipflapAppHitSeen()) {
+    // Something hit the vehicle while it hovers: no dash after it. Still a hover: nothing to cut.
+    DEBUG_PRINT("a hit in the pre-feed: start cancelled\n");
+    flipflapAppEnterLevel(FLIPFLAP_END_ABORT, nowMs);
+  } else if (flipflapAppClientAbove()) {
     flipflapAppHandBack(FLIPFLAP_END_CLIENT);
   } else if (flipflapAppPlannerActive()) {
     flipflapAppHandBack(FLIPFLAP_END_HIGHLEVEL);
   } else if (!supervisorCanFly()) {
     flipflapAppEnd(FLIPFLAP_END_SUPERVISOR, nowMs);
   } else if (go == 0u) {
-    flipflapAppEnd(FLIPFLAP_END_STOP, nowMs);
+    // Still a plain hover, nothing to cut: go = 0 (Ctrl-C in flipflap fly) cancels it into the level
+    // hold, which lands it with the planner or hands it back, as after a missed wall.
+    flipflapAppEnterLevel(FLIPFLAP_END_STOP, nowMs);
   } else if (nowMs - app.stateMs >= FLIPFLAP_APP_PREFEED_MS) {
     flipflapAppStart(nowMs);
   } else {
@@ -451,8 +480,57 @@ static flipflapEnd_t flipflapAppEndOfCause(uint8_t cause)
   }
 }
 
+/*
+ * On the wall the vehicle pitches past 90 deg on purpose, which the supervisor's tumble check
+ * takes for a crash: upside down (acc.z < -0.2 g) for 100 ms, or tilted past 60 deg (acc.z < 0.5 g)
+ * for 1 s (supervisor.c:311-359, platform_defaults.h:157-171). The check is turned off at the
+ * first app tick that sees the impact, at most 20 ms after it (the core's 10 ms tick, then the
+ * app's): the flip reaches upside down after that, and the check needs 100 ms of it more.
+ */
+static void flipflapAppTumbleOffOnTheWall(const flipflapStatus_t *status)
+{
+  const bool onTheWall = (status->phase == FF_PHASE_IMPACT) || (status->phase == FF_PHASE_FLIP) ||
+                         (status->phase == FF_PHASE_FLAP) || (status->phase == FF_PHASE_PERCHED);
+  if (onTheWall && app.tumbleSaved && !app.tumbleOff) {
+    paramSetInt(tumbleId, 0);
+    app.tumbleOff = true;
+  }
+}
+
+/* The level hold at hover thrust: a missed wall, or another controller selected before the impact. */
+static void flipflapAppEnterLevel(flipflapEnd_t reason, uint32_t nowMs)
+{
+  app.state = FLIPFLAP_APP_LEVEL;
+  app.stateMs = nowMs;
+  app.levelDone = false;
+  // The approach's own readings (its impact, the hit that cancelled a pre-feed) are not the hold's.
+  (void)atomic_exchange(&flipflapHandoffShared()->sideAccPeakMg, 0u);
+  flipflapAppRestoreTumble();
+  flipflapAppSetLevel();
+  flipflapAppFeed();
+  flipflapParamsGoReset();
+  flipflapAppSetEnd(reason);
+}
+
+/*
+ * stabilizer.controller switched to another controller before the impact: that controller flies
+ * whatever the commander holds (stabilizer.c:273-276, 335-345), the approach's -30 deg at approach
+ * thrust, and this controller no longer runs, so its START is never taken or its status stops. A
+ * null setpoint there would be motors off at speed; the level setpoint at the hover command is
+ * what any controller flies harmlessly, so the level hold takes over.
+ */
+static bool flipflapAppOtherController(void)
+{
+  return controllerGetType() != ControllerTypeOot;
+}
+
 static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t nowMs)
 {
+  if (flipflapAppOtherController() &&
+      (!app.startTaken || !status->active || status->phase == FF_PHASE_APPROACH || status->phase == FF_PHASE_IDLE)) {
+    flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
+    return;
+  }
   if (!app.startTaken) {
     if (!flipflapHandoffIsPending(flipflapHandoffShared())) {
       app.startTaken = true;
@@ -463,20 +541,19 @@ static void flipflapAppRun(const flipflapStatus_t *status, uint8_t go, uint32_t 
     }
   }
   const bool started = app.startTaken && status->active;
+  if (started) {
+    flipflapAppTumbleOffOnTheWall(status);
+  }
   const flipflapEnd_t caused = started ? flipflapAppEndOfCause(status->cause) : FLIPFLAP_END_NONE;
 
   if (started && status->handedBack) {
     flipflapAppHandBack(caused);
   } else if (started && status->phase == FF_PHASE_ABORT && status->abortReason == FF_ABORT_APPROACH_TIMEOUT) {
     // The controller flies it level at hover thrust since that tick.
-    app.state = FLIPFLAP_APP_LEVEL;
-    app.stateMs = nowMs;
-    app.levelDone = false;
-    flipflapAppRestoreTumble();
-    flipflapAppSetLevel();
-    flipflapAppFeed();
-    flipflapParamsGoReset();
-    flipflapAppSetEnd(FLIPFLAP_END_MISSED);
+    flipflapAppEnterLevel(FLIPFLAP_END_MISSED, nowMs);
+  } else if (app.startTaken && status->cause == FLIPFLAP_CAUSE_REINIT_LEVEL) {
+    // Re-initialised in the approach (stabilizer.controller written 0): flown level at hover thrust.
+    flipflapAppEnterLevel(FLIPFLAP_END_CONTROLLER, nowMs);
   } else if (caused != FLIPFLAP_END_NONE) {
     flipflapAppEnd(caused, nowMs);
   } else if (flipflapAppClientAbove()) {
@@ -515,7 +592,7 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
 {
   if (status->handedBack) {
     flipflapAppHandBack(FLIPFLAP_END_NONE);
-    DEBUG_PRINT("missed wall: handed back to the %s\n",
+    DEBUG_PRINT("level hold over: handed back to the %s\n",
                 (status->cause == FLIPFLAP_CAUSE_CLIENT) ? "client" : "high-level planner");
     return;
   }
@@ -526,6 +603,15 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
     flipflapAppFeedEnding();
     return;
   }
+  if (flipflapAppHitSeen() && app.lastEnd == FLIPFLAP_END_MISSED) {
+    // After a missed wall (a hold begun in the pre-feed is a plain hover, as the firmware flies one):
+    // hover thrust pressed on whatever it hit (a missed wall's wall, met late) is the propellers on
+    // it: motors off, as a hit in the approach is, at the approach detector's threshold. Not
+    // measured on real level holds: a false cut here is a fall from hover (docs/safety.md).
+    DEBUG_PRINT("a hit in the level hold: motors off\n");
+    flipflapAppEnd(FLIPFLAP_END_ABORT, nowMs);
+    return;
+  }
   flipflapAppFeed();
   if (!app.levelDone && nowMs - app.stateMs >= FLIPFLAP_APP_LEVEL_HOLD_MS) {
     app.levelDone = true;
@@ -534,9 +620,20 @@ static void flipflapAppLevel(const flipflapStatus_t *status, uint32_t nowMs)
       // A land re-activates a disabled planner from the position it tracked
       // (crtp_commander_high_level.c:359-362, 601-628); velocity 0: its default.
       (void)crtpCommanderHighLevelLandWithVelocity(0.0f, 0.0f, false);
-      DEBUG_PRINT("missed wall: landing with the high-level planner\n");
+      DEBUG_PRINT("level hold over: landing with the high-level planner\n");
+      if (flipflapAppOtherController() || !status->active) {
+        // No maneuver in this controller (it no longer runs, or the hold began in the pre-feed)
+        // sees the planner take over and hands back: the app does, so the planner's setpoints fly.
+        flipflapAppHandBack(FLIPFLAP_END_NONE);
+      }
     } else {
-      DEBUG_PRINT("missed wall: hovering level until the client sends a setpoint\n");
+      // No planner to land it, and no height to descend by (without a deck stateEstimate.z is the
+      // barometer's): hovering on open-loop in altitude drifts up or down without bound. The feed
+      // stops and the level setpoint ages as a lost client's would: the supervisor holds it level
+      // from 0.5 s and stops the motors at 2 s (supervisor.c:58-59, 481-487,
+      // supervisor_state_machine.c:286-295), unless a client sends setpoints before then.
+      DEBUG_PRINT("level hold over: feed stopped, motors off in 2 s unless a client sends setpoints\n");
+      flipflapAppHandBack(FLIPFLAP_END_NONE);
     }
   }
 }

@@ -68,6 +68,7 @@ static uint16_t beat;        // 100 Hz ticks stepped (status word, wraps at 3276
 static uint8_t lastPhase;    // phase of the previous tick, for the phase events
 static bool stopLatched;     // a refusal was seen during a maneuver: stop at the next tick
 static bool lost;            // (re)initialised while a maneuver ran: motors off until RESET
+static bool lostLevel;       // ... while it flew the approach or the level hold: level at hover thrust instead
 static bool startLost;       // (re)initialised with a START pending: that START is lost when taken
 static bool handedBack;      // the maneuver ended by handing the motors to the commander's setpoint
 static uint8_t cause;        // flipflapCause_t latched with stopLatched or handedBack
@@ -76,6 +77,7 @@ static float hoverMean;      // thrust command 0..65535, mean of ordinary flight
 static uint32_t hoverSamples; // samples in hoverMean, saturating
 static uint32_t probeLeft;   // samples of the motor-cut probe still to cut (0: none)
 static uint32_t stillMs;     // ms of ordinary flight level and still, saturating
+static uint32_t quietMs;     // ms since this controller last commanded thrust above idle, saturating
 static bool haveTick;        // tick/lastStep/lastUs hold the previous 100 Hz tick
 static uint32_t tick;        // 100 Hz ticks, counted from the step counter's differences (wraps mod 2^32)
 static stabilizerStep_t lastStep;
@@ -143,7 +145,7 @@ static bool flipflapControllerIsTerminal(uint8_t phase)
 /* A missed wall: the core's approach timeout, flown level at hover thrust until the app hands it back. */
 static bool flipflapControllerIsLevelHold(void)
 {
-  return (held.phase == FF_PHASE_ABORT) && (held.abortReason == FF_ABORT_APPROACH_TIMEOUT);
+  return ((held.phase == FF_PHASE_ABORT) && (held.abortReason == FF_ABORT_APPROACH_TIMEOUT)) || lostLevel;
 }
 
 /* The phases in which the motors fly the commander's kind of setpoint, so handing back drops nothing. */
@@ -199,6 +201,7 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
       (void)ffCoreInit(&core, &startConfig);
       active = true;
       lost = startLost;
+      lostLevel = false;
       stopLatched = startLost;
       cause = startLost ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE;
       handedBack = false;
@@ -214,6 +217,7 @@ static void flipflapControllerTick(const sensorData_t *sensors, const state_t *s
       active = false;
       stopLatched = false;
       lost = false;
+      lostLevel = false;
       startLost = false;
       handedBack = false;
       cause = FLIPFLAP_CAUSE_NONE;
@@ -295,6 +299,11 @@ void controllerOutOfTreeInit(void)
   // motors off, not fall back to idle while the app's approach setpoint is
   // still in the commander.
   const bool wasActive = active;
+  // In the air at the approach's speed (or level after it), motors off would drop it: the level
+  // setpoint at the hover command instead, which needs none of the core's lost state, until the
+  // app's level hold hands it back.
+  const bool wasFlying = active && !handedBack && !stopLatched &&
+                         ((held.phase == FF_PHASE_APPROACH) || flipflapControllerIsLevelHold());
   // A START the app posted in the <= 10 ms before this re-init is a maneuver
   // too: the app takes "no longer pending" as "taken" and feeds its approach
   // setpoint, so the START must survive and end with motors off when taken.
@@ -310,16 +319,18 @@ void controllerOutOfTreeInit(void)
   memset(&held, 0, sizeof(held));
   flipflapSetpointNull(&nullSetpoint);
   active = wasActive;
-  stopLatched = wasActive;
+  stopLatched = wasActive && !wasFlying;
   lost = wasActive;
+  lostLevel = wasFlying;
   startLost = startPending;
   handedBack = false;
-  cause = wasActive ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE;
+  cause = wasFlying ? FLIPFLAP_CAUSE_REINIT_LEVEL : (wasActive ? FLIPFLAP_CAUSE_REINIT : FLIPFLAP_CAUSE_NONE);
   freeFallMs = 0;
   hoverMean = 0.0f;
   hoverSamples = 0u;
   probeLeft = 0u;
   stillMs = 0u;
+  quietMs = FLIPFLAP_QUIET_MS_MAX;
   atomic_store(&flipflapHandoffShared()->probeLeftMs, 0u);
   haveTick = false;
   beat = 0;
@@ -357,6 +368,49 @@ static void flipflapControllerTrackHover(const state_t *state)
     heightMm = (int)FLIPFLAP_HEIGHT_MM_LIMIT;
   }
   atomic_store(&flipflapHandoffShared()->heightMm, heightMm);
+}
+
+/*
+ * Thrust above idle in the command this sample gives the motors: the supervisor's own test of
+ * flying (isFlyingCheck, supervisor.c:278-301), without its 2 s hysteresis. The brushed motors'
+ * idle thrust is 0 (DEFAULT_IDLE_THRUST, power_distribution_quadrotor.c:43-49).
+ */
+static void flipflapControllerTrackThrust(const control_t *control)
+{
+  bool thrust = false;
+  if (control->controlMode == controlModeForce) {
+    for (int i = 0; i < STABILIZER_NR_OF_MOTORS; i++) {
+      thrust = thrust || (control->normalizedForces[i] > 0.0f);
+    }
+  } else {
+    thrust = control->thrust > 0.0f;
+  }
+  quietMs = thrust ? 0u : ((quietMs < FLIPFLAP_QUIET_MS_MAX) ? quietMs + 1u : quietMs);
+  atomic_store(&flipflapHandoffShared()->quietMs, (unsigned int)quietMs);
+}
+
+/*
+ * Hits outside the approach (the pre-feed, the level hold, ordinary flight): the largest horizontal
+ * specific force of any 1 kHz sample, max-held for the app task, which takes it every 10 ms (a hit
+ * lasts 3-20 ms: docs/detector.md). Level hover reads about 0 g on body x and y (only drag and the
+ * IMU's offset from the centre of mass), so the reading itself is the detector's deceleration
+ * statistic there (its running mean, about 0 g level). Written so a NaN reads as the peak's top.
+ */
+static void flipflapControllerTrackSideAcc(const sensorData_t *sensors)
+{
+  const float xMg = sensors->acc.axis[0] * 1000.0f;
+  const float yMg = sensors->acc.axis[1] * 1000.0f;
+  const float limit = (float)FLIPFLAP_SIDE_ACC_PEAK_MAX_MG;
+  unsigned int sample = FLIPFLAP_SIDE_ACC_PEAK_MAX_MG;
+  if (xMg < limit && xMg > -limit && yMg < limit && yMg > -limit) {
+    const float xAbs = (xMg < 0.0f) ? -xMg : xMg;
+    const float yAbs = (yMg < 0.0f) ? -yMg : yMg;
+    sample = (unsigned int)((xAbs > yAbs) ? xAbs : yAbs);  // truncated toward 0: at most 1 mg low
+  }
+  unsigned int peak = atomic_load(&flipflapHandoffShared()->sideAccPeakMg);
+  // The app only ever lowers it to 0: a compare-exchange loop keeps the larger of the two.
+  while (sample > peak && !atomic_compare_exchange_weak(&flipflapHandoffShared()->sideAccPeakMg, &peak, sample)) {
+  }
 }
 
 bool controllerOutOfTreeTest(void)
@@ -419,6 +473,9 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
     flipflapControllerLatchStop(FLIPFLAP_CAUSE_FREE_FALL);
   }
   flipflapControllerTrackHover(state);
+  if (!active || flipflapControllerIsLevelHold()) {
+    flipflapControllerTrackSideAcc(sensors);
+  }
   // The cut watch: the detector on every 1 kHz sample cuts the motors on the
   // sample that shows the hit; the core confirms it at its next tick.
   bool watchCut = false;
@@ -450,6 +507,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
                                        : hoverMean + (control->thrust - hoverMean) * FLIPFLAP_HOVER_MEAN_GAIN;
       hoverSamples = (hoverSamples < UINT32_MAX) ? hoverSamples + 1u : hoverSamples;
     }
+    flipflapControllerTrackThrust(control);
     return;
   }
 
@@ -482,6 +540,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
       flipflapControlOff(control);
       break;
   }
+  flipflapControllerTrackThrust(control);
 }
 
 const ffOutput_t *flipflapControllerOutput(void)

@@ -314,7 +314,7 @@ static void test_that_a_full_maneuver_perches_with_the_rear_pair_in_flap(void)
 
   startManeuver();
   CHECK(phase() == FF_PHASE_APPROACH);
-  CHECK(tumble() == 0.0);
+  CHECK(tumble() == 1.0); /* the supervisor's tumble check guards the approach ... */
   CHECK(flipflapAppState() == FLIPFLAP_APP_RUNNING);
   const int pidBefore = model.pidCalls;
   modelRunMs(10);
@@ -326,6 +326,7 @@ static void test_that_a_full_maneuver_perches_with_the_rear_pair_in_flap(void)
   CHECK(phase() == FF_PHASE_FLIP);
   CHECK(modelMotorsOff());
   CHECK(flipflapControllerOutput()->impactTick != 0u);
+  CHECK(tumble() == 0.0); /* ... and is off from the impact: the flip turns the vehicle over */
 
   flipThenSwing();
   CHECK(runUntilEnding(1000) < 1000);
@@ -404,7 +405,7 @@ static void endWithTumbleCheck(double tumbleBefore, void (*ending)(void), flipfl
   boot();
   CHECK(modelParamWrite("supervisor", "tmblChckEn", tumbleBefore));
   startManeuver();
-  CHECK(tumble() == 0.0);
+  CHECK(tumble() == tumbleBefore); /* untouched in the approach */
   ending();
   modelRunMs(50);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
@@ -437,8 +438,10 @@ static void endByNanSensor(void)
 
 static void endByControllerReinit(void)
 {
-  /* stabilizer.controller = 0 (auto) mid-maneuver re-runs the controller's
-   * init: the maneuver ends at once with motors off. */
+  /* stabilizer.controller = 0 (auto) past the approach re-runs the controller's
+   * init: the maneuver ends at once with motors off (in the approach it is
+   * flown level instead: test_that_a_reinit_in_the_approach_flies_level). */
+  hitTheWall();
   controllerOutOfTreeInit();
   modelRunMs(1);
   CHECK(modelMotorsOff());
@@ -467,8 +470,9 @@ static void test_that_the_tumble_check_is_restored_after_every_ending(void)
 static void test_that_a_silent_controller_ends_the_maneuver_and_restores_the_tumble_check(void)
 {
   boot();
-  model.controllerSilent = true;
+  modelRunMs(20);  /* flying: the controller has commanded hover thrust (go's thrust check) */
   CHECK(modelParamWrite("flipflap", "go", 1));
+  model.controllerSilent = true;
   modelRunMs(FLIPFLAP_APP_PREFEED_MS + 10u + FLIPFLAP_APP_ACK_TIMEOUT_MS + 20u);
   CHECK(flipflapAppState() == FLIPFLAP_APP_ENDING);
   CHECK(flipflapAppLastEnd() == FLIPFLAP_END_CONTROLLER);

@@ -157,3 +157,74 @@ def test_that_a_bad_scenario_is_one_line_naming_the_field_and_exit_2(tmp_path: P
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and str(path) in lines[0], done.stderr
+
+
+def test_that_go_in_the_supervisors_2_s_flying_hysteresis_after_a_stop_is_refused() -> None:
+    # hl stop at 0.1 s (motors off), go at 1.5 s: supervisorIsFlying() still says flying (supervisor.c:56)
+    out = sitl("go_after_stop.json")
+    assert out["refused"] == "not_flying"
+    assert [p["phase"] for p in out["phases"]] == ["idle"]
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 0.2)
+
+
+def test_that_a_vehicle_upside_down_in_the_approach_is_stopped_by_the_supervisors_tumble_check() -> None:
+    # upside down 0.5 s into the approach: the check stays on until the impact (100 ms upside down, supervisor.c:345-348)
+    out = sitl("tumble_in_approach.json")
+    assert out["end"]["reason"] == "supervisor"
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= PREFEED_S + 0.5 + 0.1 + 0.05)
+
+
+def test_that_a_missed_wall_without_a_planner_holds_level_then_ages_out_like_a_lost_client() -> None:
+    # a client flew it (no planner to land it): 1 s level hold, then the feed stops and the supervisor's
+    # 2 s commander watchdog stops the motors (supervisor.c:58-59) instead of hovering open-loop forever
+    out = sitl("missed_wall_no_planner.json")
+    assert out["end"]["reason"] == "missed_wall"
+    t_end = out["end"]["t_s"]
+    held = [row for row in out["motors"] if t_end < row[0] <= t_end + 1.0]
+    assert held and all(min(row[1:]) > 40000 for row in held)
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= t_end + 1.0 + 2.0 + 0.05)
+    assert any("motors off in 2 s unless a client sends setpoints" in line for line in out["console"])
+
+
+@pytest.mark.parametrize("name, switch_s", [("controller_switch_in_approach.json", PREFEED_S + 0.6),
+                                            ("controller_switch_in_prefeed.json", 0.6),
+                                            ("controller_reinit_in_approach.json", PREFEED_S + 0.6)])
+def test_that_a_controller_switched_before_the_impact_flies_a_level_hover_then_the_planner_lands(
+        name: str, switch_s: float) -> None:
+    out = sitl(name)
+    assert out["end"]["reason"] == "controller"
+    assert out["end"]["phase"] in ("approach", "idle", "abort")  # abort: the re-init wiped the core
+    # the PID flies the app's level setpoint at the hover command: not motors off at speed
+    hover = [row for row in out["motors"] if switch_s + 0.02 <= row[0] <= switch_s + 1.0]
+    assert hover and all(min(row[1:]) > 40000 for row in hover)
+    assert any("landing with the high-level planner" in line for line in out["console"])
+
+
+def test_that_go_0_in_the_prefeed_cancels_a_plain_hover_into_the_level_hold_not_a_motor_cut() -> None:
+    out = sitl("stop_in_prefeed.json")
+    assert out["end"]["reason"] == "stop"
+    assert "approach" not in [p["phase"] for p in out["phases"]]
+    hover = [row for row in out["motors"] if 0.12 <= row[0] <= 1.1]
+    assert hover and all(min(row[1:]) > 40000 for row in hover)
+    assert any("landing with the high-level planner" in line for line in out["console"])
+
+
+def test_that_the_text_output_shows_a_refused_param_write_and_the_value_kept() -> None:
+    done = run_cli(str(SCENARIOS / "param_refused.json"))
+    assert done.returncode == 0, done.stderr
+    assert "flipflap.pitch = 400.000 refused" in done.stdout and "kept 30.000" in done.stdout
+
+
+def test_that_a_hit_in_the_prefeed_cancels_the_start_and_keeps_the_hover() -> None:
+    out = sitl("hit_in_prefeed.json")  # 8 g on body x at 0.1 s, 20 ms
+    assert "approach" not in [p["phase"] for p in out["phases"]]
+    assert any("a hit in the pre-feed: start cancelled" in line for line in out["console"])
+    hover = [row for row in out["motors"] if 0.12 <= row[0] <= 1.1]
+    assert hover and all(min(row[1:]) > 40000 for row in hover)
+
+
+def test_that_a_hit_in_a_missed_walls_level_hold_stops_the_motors_within_a_tick() -> None:
+    out = sitl("hit_in_level_hold.json")  # the hold from 2.52 s; 8 g on body x at 3.2 s
+    assert out["end"]["reason"] == "missed_wall"
+    assert any("a hit in the level hold: motors off" in line for line in out["console"])
+    assert all(row[1:] == [0, 0, 0, 0] for row in out["motors"] if row[0] >= 3.2 + 0.02)
