@@ -25,6 +25,9 @@ SPEEDS_MPS: tuple[float, ...] = tuple(float(v) for v in np.arange(0.5, 4.01, 0.2
 WALLS_DEG: tuple[float, ...] = (0.0, -30.0)
 SEEDS: tuple[int, ...] = (1, 2, 3, 4)
 TICK_PHASE_S = 0.0025  # seed k touches k x 2.5 ms later in the tick: the 100 Hz cut's delay varies as in flight
+# A fast flip-and-flap is still swinging onto its legs 3 s after the start (theta 176 deg at 2.25 m/s):
+# 5 s lets every trial of the grid settle, so a "timed_out" is a vehicle that never settled, not a cut-short trial.
+TRIAL_DURATION_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -35,16 +38,24 @@ class Envelope:
     fastest_mps: float | None  # the fastest of them
     fastest_any_mps: float | None  # the fastest speed where any seed perched
     cut_delay_ms: float  # mean first touch -> motors cut
+    timed_out: int  # trials that ended still moving (counted apart from the other failures)
+
+
+def trial_config(v0_mps: float, wall_alpha_deg: float, seed: int, cut_watch: bool) -> TrialConfig:
+    """One trial of the comparison: the touch moves TICK_PHASE_S further into the tick with each seed."""
+    return TrialConfig(v0_mps=v0_mps, wall_alpha_deg=wall_alpha_deg, seed=seed, cut_watch=cut_watch,
+                       approach_s=0.8 + (seed % 4) * TICK_PHASE_S, duration_s=TRIAL_DURATION_S)
 
 
 def envelope(wall_alpha_deg: float, cut_watch: bool, speeds=SPEEDS_MPS, seeds=SEEDS) -> Envelope:
     perched, some, delays = [], [], []
+    timed_out = 0
     for v0 in speeds:
         n = 0
         for seed in seeds:
-            r = run_trial(TrialConfig(v0_mps=v0, wall_alpha_deg=wall_alpha_deg, seed=seed, cut_watch=cut_watch,
-                                      approach_s=0.8 + (seed % 4) * TICK_PHASE_S, duration_s=3.0), record=False)
+            r = run_trial(trial_config(v0, wall_alpha_deg, seed, cut_watch), record=False)
             n += r.outcome == "perched"
+            timed_out += r.outcome == "timed_out"
             if r.metrics.get("motor_cut_delay_s") is not None:
                 delays.append(r.metrics["motor_cut_delay_s"])
         if n == len(seeds):
@@ -52,19 +63,22 @@ def envelope(wall_alpha_deg: float, cut_watch: bool, speeds=SPEEDS_MPS, seeds=SE
         if n:
             some.append(v0)
     return Envelope(wall_alpha_deg, cut_watch, tuple(perched), max(perched) if perched else None,
-                    max(some) if some else None, 1e3 * float(np.mean(delays)) if delays else float("nan"))
+                    max(some) if some else None, 1e3 * float(np.mean(delays)) if delays else float("nan"),
+                    timed_out)
 
 
 def report(walls=WALLS_DEG, speeds=SPEEDS_MPS, seeds=SEEDS) -> str:
-    lines = [f"flip-and-flap, multilink, defaults; speeds {speeds[0]:g}-{speeds[-1]:g} m/s, seeds {list(seeds)}",
-             f"{'wall':>6} {'cut':>7} {'touch->cut':>11} {'all perched to':>15} {'any to':>7}   every seed perched at [m/s]"]
+    lines = [f"flip-and-flap, multilink, defaults; speeds {speeds[0]:g}-{speeds[-1]:g} m/s, seeds {list(seeds)}, "
+             f"{TRIAL_DURATION_S:g} s trials",
+             f"{'wall':>6} {'cut':>7} {'touch->cut':>11} {'all perched to':>15} {'any to':>7} {'timed out':>9}"
+             "   every seed perched at [m/s]"]
     for wall in walls:
         for watch in (False, True):
             e = envelope(wall, watch, speeds, seeds)
             fast = f"{e.fastest_mps:.2f}" if e.fastest_mps is not None else "none"
             some = f"{e.fastest_any_mps:.2f}" if e.fastest_any_mps is not None else "none"
             name = "1 kHz" if watch else "100 Hz"
-            lines.append(f"{wall:5.0f}d {name:>7} {e.cut_delay_ms:8.1f} ms {fast:>11} m/s {some:>7}   "
+            lines.append(f"{wall:5.0f}d {name:>7} {e.cut_delay_ms:8.1f} ms {fast:>11} m/s {some:>7} {e.timed_out:>9}   "
                          f"{' '.join(f'{v:g}' for v in e.perched_mps)}")
     return "\n".join(lines)
 
