@@ -59,7 +59,8 @@ void ffAdapterParamsSetSensor(ffParams_t *params, uint8_t sensor);
  * +-3 % sensitivity tolerance), its gyro (32767 - bias) x 4000 / 65536 deg/s
  * (sensors_mpu9250_lps25h.c:334-336, mpu6500.h:423); the BMI088 alike
  * (sensors_bmi088_bmp3xx.c:326-339, 688). 97 % covers accScale up to 1.03 and
- * a gyro bias up to 60 deg/s.
+ * a gyro bias under 59.9 deg/s ((32767 - bias) x 4000 / 65536 >= 1940 deg/s
+ * holds for a bias up to 982 LSB, 59.94 deg/s).
  */
 #define FF_ADAPTER_CLIP_PERCENT 97
 
