@@ -22,6 +22,7 @@ from host_tools.cli.flags import add_vehicle_argument, flag_error
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import jsonable
 from sim_harness.plants import approach as ap
+from sim_harness.plants.airframe import G_MPS2
 from sim_harness.vehicles.profile import VehicleProfile, load_vehicle
 from sim_harness.vehicles.thrust import THRUST_MODES
 
@@ -82,7 +83,8 @@ def plan(args: argparse.Namespace) -> dict:
                 flown = ap.ApproachSettings(s.pitch_deg, s.thrust_cmd, solved, s.wall_alpha_deg, s.thrust_mode)
             pr = None if solved is not None and math.isnan(solved) else ap.predict(profile, flown, drag, v_bat)
             rows.append({"drag": drag, "battery_V": v_bat, "solved": solve, "solved_value": solved,
-                         "settings": asdict(flown), "prediction": None if pr is None else asdict(pr)})
+                         "settings": asdict(flown), "prediction": None if pr is None else asdict(pr),
+                         "weight": None if pr is None else _weight(profile, flown, pr, v_bat)})
     paper = ap.paper_approach(args.wall)
     check = None
     if paper is not None:
@@ -90,6 +92,16 @@ def plan(args: argparse.Namespace) -> dict:
                  "source": "paper Fig. 8 and Sec. IV.D: flip-and-flap perched up to about this normal speed"}
     return {"vehicle": profile.name, "thrust_mode": s.thrust_mode, "speed_wanted_mps": args.speed,
             "rows": rows, "paper": check}
+
+
+def _weight(profile: VehicleProfile, s: ap.ApproachSettings, pr: ap.ApproachPrediction, v_bat: float) -> dict:
+    """Whether the thrust's vertical part holds the weight at the pitch, and the command that would:
+    below it the vehicle sinks the whole approach (a fall, at a low command), whatever its speed at the wall."""
+    weight_N = profile.airframe.mass_kg * G_MPS2
+    cos_pitch = math.cos(math.radians(s.pitch_deg))
+    return {"weight_N": weight_N, "vertical_thrust_N": pr.thrust_total_N * cos_pitch,
+            "holds_weight": pr.thrust_total_N * cos_pitch >= weight_N,
+            "level_thrust_cmd": ap.command_for_total_thrust(profile, weight_N / cos_pitch, s.thrust_mode, v_bat)}
 
 
 #: ApproachSettings' field labels -> the flags that set them.
@@ -119,6 +131,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"{where}: {setting}: normal speed {p['normal_speed_mps']:.2f} m/s at contact after "
               f"{p['time_to_contact_s']:.2f} s, height change {p['height_change_m']:+.2f} m, pitch {p['pitch_deg']:g} deg "
               f"(thrust {p['thrust_total_N']:.3f} N)")
+        w = r["weight"]
+        if not w["holds_weight"]:
+            need = "no command (beyond full scale)" if math.isnan(w["level_thrust_cmd"]) else \
+                f"a thrust of {w['level_thrust_cmd']:.0f}"
+            print(f"  warning: thrust {s['thrust_cmd']:.0f} cannot hold the weight at {s['pitch_deg']:g} deg: its vertical "
+                  f"part is {w['vertical_thrust_N']:.3f} N against {w['weight_N']:.3f} N "
+                  f"({100 * w['vertical_thrust_N'] / w['weight_N']:.0f} %), so the vehicle sinks all the way to the "
+                  f"wall; holding height needs {need}")
     if out["paper"] is not None:
         ps = out["paper"]["settings"]
         print(f"paper (Fig. 8, wall {ps['wall_alpha_deg']:g} deg): pitch {ps['pitch_deg']:g} deg, thrust "

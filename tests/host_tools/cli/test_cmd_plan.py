@@ -39,7 +39,8 @@ def test_that_a_battery_dependent_map_is_shown_at_both_ends_of_the_battery_brack
 
 def test_that_plan_prints_one_line_per_prediction_and_the_papers_line(capsys):
     assert main(["plan"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
+    # Fig. 8's 52,000 at 30 deg holds 94 % of the 42 g weight (it sinks 0.27 m): each prediction warns so
+    lines = [line for line in capsys.readouterr().out.strip().splitlines() if not line.startswith("  warning:")]
     assert len(lines) == 3 and lines[-1].startswith("paper (Fig. 8, wall 0 deg)")
     assert "normal speed" in lines[0] and "height change" in lines[0]
 
@@ -54,3 +55,21 @@ def test_that_bad_input_is_one_line_and_exit_2(capsys, argv, words):
     assert main(["plan", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_that_a_thrust_that_cannot_hold_the_weight_is_warned_with_the_command_that_would(capsys):
+    assert main(["plan", "--thrust", "10000"]) == 0
+    out = capsys.readouterr().out
+    assert "warning: thrust 10000 cannot hold the weight at 30 deg" in out
+    rows = _json(capsys, ["--thrust", "10000"])["rows"]
+    for r in rows:
+        w = r["weight"]
+        assert not w["holds_weight"] and w["vertical_thrust_N"] < 0.2 * w["weight_N"]
+        assert 10000 < w["level_thrust_cmd"] < 65535
+        assert r["prediction"]["height_change_m"] < -10.0  # the sink the warning is about
+
+
+def test_that_a_thrust_that_holds_the_weight_is_not_warned(capsys):
+    assert main(["plan", "--thrust", "60000"]) == 0
+    assert "warning" not in capsys.readouterr().out
+    assert all(r["weight"]["holds_weight"] for r in _json(capsys, ["--thrust", "60000"])["rows"])
