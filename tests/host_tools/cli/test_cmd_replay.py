@@ -103,3 +103,27 @@ def test_that_the_real_log00_flight_keeps_a_4x_margin(capsys):
     assert main(["replay", str(fixture("log00")), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["detections"] == [] and doc["threshold_g"] / doc["peak_statistic_g"] > 4.0
+
+
+def test_that_until_stops_the_replay_before_a_later_hit(tmp_path, capsys):
+    path = _imu_recording(tmp_path, "landing", hit_at_s=2.0)
+    assert main(["replay", path, "--until", "1.9", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["detections"] == [] and doc["until_s"] == 1.9
+    assert 1.8 < doc["armed_s"] <= 1.91 and doc["peak_statistic_g"] < 0.1
+    assert main(["replay", path, "--until", "1.9"]) == 0
+    assert "(the first 1.9 s)" in capsys.readouterr().out
+
+
+def test_that_an_until_out_of_range_is_refused(tmp_path, capsys):
+    path = _imu_recording(tmp_path, "x", hit_at_s=None)
+    assert main(["replay", path, "--until", "0"]) == 2
+    assert "--until 0 out of range: allowed (0, 86400] s" in capsys.readouterr().err
+
+
+def test_that_log30_up_to_its_landing_keeps_the_margin_docs_detector_md_quotes(capsys):
+    # its landing at 66.99 s (a vertical hit on the floor) is not a flight the detector arms over
+    assert main(["replay", str(fixture("log30")), "--until", "66.9", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["detections"] == []
+    assert round(doc["peak_statistic_g"], 3) == 0.032 and round(doc["threshold_g"] / doc["peak_statistic_g"], 1) == 18.6
