@@ -56,6 +56,14 @@ void ffsimImuHw(ffsimImu_t *imu, const ffsimImuConfig_t *cfg, const double acc_g
                 double dt);
 /** Take the 1 kHz sample: noise, bias, clip, quantize, firmware filter, estimator. */
 void ffsimImuSample(ffsimImu_t *imu, const ffsimImuConfig_t *cfg);
+/**
+ * The sample before the trial's first core tick, of a vehicle already flying the start state: true
+ * body acc [g] and gyro [deg/s] held long enough for every filter to settle on them. Without it the
+ * core's START sample is the zeroed state, its running mean of acc.x starts at 0 instead of the
+ * dash's reading, and the first ticks read that difference as a deceleration (0.50 g of 0.6 g on the
+ * nominal trial, a false impact at 1.42 x thrust).
+ */
+void ffsimImuStart(ffsimImu_t *imu, const ffsimImuConfig_t *cfg, const double acc_g[3], const double gyro_dps[3]);
 double ffsimGauss(ffsimImu_t *imu);
 /**
  * The one conversion from the planar plant to the firmware's body frame (its Python twin is

@@ -116,6 +116,13 @@ void ffsimImuHw(ffsimImu_t *imu, const ffsimImuConfig_t *cfg, const double acc_g
   }
 }
 
+void ffsimImuStart(ffsimImu_t *imu, const ffsimImuConfig_t *cfg, const double acc_g[3], const double gyro_dps[3]) {
+  /* The filters prime at their first input (steady state), so one step and one sample give what a
+   * vehicle that has flown this state for a while reads, noise and bias included. */
+  ffsimImuHw(imu, cfg, acc_g, gyro_dps, 1e-3);
+  ffsimImuSample(imu, cfg);
+}
+
 static double quantizeClip(double x, double lsb, double clip) {
   /* The register is int16: round to the LSB, saturate at -32768..32767 (= the full-scale range). */
   double counts = nearbyint(x / lsb);

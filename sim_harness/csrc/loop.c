@@ -105,6 +105,33 @@ static void attitudeStep(ffsimLoop_t *sim, const ffsimLoopConfig_t *cfg) {
   }
 }
 
+/* The plant's input: the rotors' lagged thrusts and, until the foot first touches (the impact
+ * stops the flight), the air drag along the flight. */
+static void plantInput(const ffsimLoop_t *sim, const ffsimLoopConfig_t *cfg, ffsimInput_t *u) {
+  const ffsimPlant_t *x = &sim->plant;
+  for (int i = 0; i < 4; i++) {
+    u->thrust_N[i] = sim->motorF_N[i];
+  }
+  u->dragForce_N[0] = u->dragForce_N[1] = 0.0;
+  if (sim->firstCatch_s < 0.0) {
+    double vd = x->qd[0] * cfg->flightDir[0] + x->qd[1] * cfg->flightDir[1];
+    double fd = -cfg->dragC_kgpm * vd * fabs(vd);
+    u->dragForce_N[0] = fd * cfg->flightDir[0];
+    u->dragForce_N[1] = fd * cfg->flightDir[1];
+  }
+}
+
+/* The start state's reading: the body's acceleration over one coarse step of a copy of the plant
+ * under the start's thrusts and drag (the state itself is not advanced). */
+static void startReading(const ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg,
+                         double acc[3], double gyro[3]) {
+  ffsimPlant_t x = sim->plant;
+  ffsimInput_t u;
+  plantInput(sim, cfg, &u);
+  (void)ffsimPlantStep(&x, p, &u, cfg->dtCoarse_s);
+  ffsimPlantToFirmware(x.accBody_mps2, sim->plant.q[2], sim->plant.qd[2], p[FFSIM_P_G], acc, gyro);
+}
+
 /* One millisecond of plant + IMU; returns nonzero when the run diverged. */
 static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg,
                             const ffsimImuConfig_t *imuCfg) {
@@ -140,18 +167,12 @@ static int plantMillisecond(ffsimLoop_t *sim, const double *p, const ffsimLoopCo
       sim->motorKUp = 1.0 - exp(-dt / cfg->motorTauUp_s);
       sim->motorKDown = 1.0 - exp(-dt / cfg->motorTauDown_s);
     }
-    ffsimInput_t u;
     for (int i = 0; i < 4; i++) {
       sim->motorF_N[i] = ffsimMotorLag(sim->motorF_N[i], target[i], sim->motorKUp, sim->motorKDown);
-      u.thrust_N[i] = sim->motorF_N[i];
     }
-    /* Air drag along the flight until the foot first touches (the impact stops the flight). */
-    u.dragForce_N[0] = u.dragForce_N[1] = 0.0;
+    ffsimInput_t u;
+    plantInput(sim, cfg, &u);
     if (sim->firstCatch_s < 0.0) {
-      double vd = x->qd[0] * cfg->flightDir[0] + x->qd[1] * cfg->flightDir[1];
-      double fd = -cfg->dragC_kgpm * vd * fabs(vd);
-      u.dragForce_N[0] = fd * cfg->flightDir[0];
-      u.dragForce_N[1] = fd * cfg->flightDir[1];
       sim->prevQ[0] = x->q[0];
       sim->prevQ[1] = x->q[1];
       sim->prevQ[2] = x->q[2];
@@ -322,6 +343,11 @@ int ffsimCoreWatch(ffCore_t *core, const ffsimImu_t *imu, double motorCmd[4], do
 
 int ffsimLoopRun(ffsimLoop_t *sim, const double *p, const ffsimLoopConfig_t *cfg, const ffsimImuConfig_t *imuCfg,
                  ffCore_t *core, int nTicks, double *rec, double *coreRec) {
+  if (sim->tick == 0u && sim->imu.sampleCount == 0) {
+    double acc[3], gyro[3];
+    startReading(sim, p, cfg, acc, gyro);
+    ffsimImuStart(&sim->imu, imuCfg, acc, gyro);
+  }
   for (int k = 0; k < nTicks; k++) {
     double *c = coreRec + (size_t)k * FFSIM_C_COUNT;
     double held[4] = {sim->motorCmd[0], sim->motorCmd[1], sim->motorCmd[2], sim->motorCmd[3]};

@@ -26,6 +26,12 @@ int ffsimSimplifiedLoopRun(ffsimSimpLoop_t *sim, const ffsimLoopConfig_t *cfg, c
   const double dt = 1e-3;
   const int sub = 10; /* RK4 steps of 0.1 ms per millisecond */
   double kUp = 1.0 - exp(-dt / cfg->motorTauUp_s), kDown = 1.0 - exp(-dt / cfg->motorTauDown_s);
+  if (sim->tick == 0u && sim->imu.sampleCount == 0) {
+    /* Before contact the vehicle flies steadily at its pitch: the start's reading (ffsimImuStart). */
+    double a[2] = {0.0, 0.0}, acc[3], gyro[3];
+    ffsimPlantToFirmware(a, sim->pitch0_rad, 0.0, g, acc, gyro);
+    ffsimImuStart(&sim->imu, imuCfg, acc, gyro);
+  }
   for (int k = 0; k < nTicks; k++) {
     double *c = coreRec + (size_t)k * FFSIM_C_COUNT;
     if (ffsimCoreTick(core, &sim->imu, sim->tick, sim->t_s, sim->motorCmd, &sim->holdCmd, &sim->approachRatio, c)) {

@@ -75,3 +75,16 @@ def test_that_bad_input_is_one_line_and_exit_2(capsys, argv, words):
     assert main(["calibrate", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_that_the_flight_csvs_calibrated_profile_reaches_the_wall_in_the_sim(tmp_path, capsys):
+    # Its map scale (1.42 x cf20's) makes the dash read -0.72 g along body x: a zeroed start of the
+    # core's running mean took that for a hit on the first tick and the foot never reached the wall.
+    prof = tmp_path / "m.toml"
+    assert main(["calibrate", str(flight_csv()), "-o", str(prof)]) == 0
+    capsys.readouterr()
+    assert main(["sim", "--vehicle", str(prof), "--duration", "1.5", "--json"]) == 0
+    for trial in json.loads(capsys.readouterr().out)["trials"]:
+        m = trial["metrics"]
+        assert trial["outcome"] != "timed_out" and m["catches"] >= 1, trial["reason"]
+        assert m["impact_detect_t_s"] >= m["contact_t_s"]
