@@ -31,6 +31,7 @@ from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.names import ACC_Z_SIGNALS, COMMAND_SIGNALS
 from sim_harness.plants.airframe import G_MPS2
 from sim_harness.vehicles import estimate as est
+from sim_harness.vehicles.apply import chain_mass_problem
 from sim_harness.vehicles.evidence import evidence_line, imu_evidence
 from sim_harness.vehicles.profile import VehicleProfile, load_vehicle, to_toml
 from sim_harness.vehicles.thrust import motor_thrust_N
@@ -201,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
             if not ests:
                 print(f"{name}: nothing to measure (no stretch at rest, no thrust command with a specific force)")
     combined = {k: combine(v) for k, v in by_key.items()}
-    written = None
+    written, sim_refuses = None, None
     if out_path is not None:
         if not combined:
             raise UsageError(f"-o {args.out}: the logs measured nothing; no profile written")
@@ -213,10 +214,15 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"-o {args.out}: cannot write ({exc.strerror}); the estimates are printed above") from None
         load_vehicle(str(out_path))  # what was written reads back
         written = str(out_path)
+        # Written all the same: plan flies any mass, and the weighed mass is the user's measurement.
+        sim_refuses = chain_mass_problem(prof)
         if not args.json:
             print(f"profile: {out_path} ({len(changed)} measured values over {base.name}'s)")
+            if sim_refuses is not None:
+                print(f"profile: {out_path}: warning: `flipflap sim` refuses it ({sim_refuses}); `plan` takes it")
     if args.json:
         print(json.dumps(jsonable({"base": base.name, "logs": per_log,
-                                   "combined": {k: e.to_json() for k, e in combined.items()}, "profile": written}),
+                                   "combined": {k: e.to_json() for k, e in combined.items()}, "profile": written,
+                                   "sim_refuses": sim_refuses}),
                          indent=2))
     return 0

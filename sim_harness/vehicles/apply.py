@@ -18,11 +18,9 @@ def trial_overrides(p: VehicleProfile, approach_cmd: float, thrust_map: str) -> 
     (0..65535) under the sim's resolved thrust_map ("foerster": raw PWM, "linear": compensated).
     The plant flies its chain's masses: a profile whose mass differs from them by more than half a
     gram (a weighed vehicle) is refused rather than flown as another."""
-    chain_kg = airframe_by_name(p.airframe.chain).total_mass_kg
-    if abs(p.airframe.mass_kg - chain_kg) > 5e-4:
-        raise UsageError(f"--vehicle {p.origin}: airframe.mass_kg {p.airframe.mass_kg:g} kg differs from its chain "
-                         f"{p.airframe.chain!r} ({chain_kg:g} kg), whose masses the plant flies; no chain of that "
-                         "mass exists yet (sim_harness/plants/airframe.py)")
+    problem = chain_mass_problem(p)
+    if problem is not None:
+        raise UsageError(f"--vehicle {p.origin}: {problem}")
     return {
         "airframe": p.airframe.chain,
         "motor_tau_up_s": p.motors.tau_up_s,
@@ -30,6 +28,16 @@ def trial_overrides(p: VehicleProfile, approach_cmd: float, thrust_map: str) -> 
         "sensor": p.imu.model,
         "thrust_scale": raw_thrust_scale(p, approach_cmd) if thrust_map == "foerster" else 1.0,
     }
+
+
+def chain_mass_problem(p: VehicleProfile) -> str | None:
+    """Why the plant cannot fly the profile's mass (None: it can): it flies its chain's masses, and a
+    profile more than half a gram off them (a weighed vehicle) would be flown as another."""
+    chain_kg = airframe_by_name(p.airframe.chain).total_mass_kg
+    if abs(p.airframe.mass_kg - chain_kg) <= 5e-4:
+        return None
+    return (f"airframe.mass_kg {p.airframe.mass_kg:g} kg differs from its chain {p.airframe.chain!r} ({chain_kg:g} kg), "
+            "whose masses the plant flies; no chain of that mass exists yet (sim_harness/plants/airframe.py)")
 
 
 def raw_thrust_scale(p: VehicleProfile, cmd: float) -> float:

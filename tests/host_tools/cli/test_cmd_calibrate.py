@@ -88,3 +88,19 @@ def test_that_the_flight_csvs_calibrated_profile_reaches_the_wall_in_the_sim(tmp
         m = trial["metrics"]
         assert trial["outcome"] != "timed_out" and m["catches"] >= 1, trial["reason"]
         assert m["impact_detect_t_s"] >= m["contact_t_s"]
+
+
+def test_that_a_profile_of_a_weighed_mass_the_sim_cannot_fly_says_so_when_written(tmp_path, capsys):
+    p = load_vehicle("cf20")
+    rest = tmp_path / "rest"
+    log = syn.rest_log(p, 6.0, seed=7)
+    logio.write_recording(rest, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
+    prof = tmp_path / "light.toml"
+    assert main(["calibrate", str(rest), "--mass", "0.0296", "-o", str(prof)]) == 0
+    out = capsys.readouterr().out
+    assert "warning: `flipflap sim` refuses it (airframe.mass_kg 0.0296 kg differs from its chain" in out
+    assert main(["calibrate", str(rest), "--mass", "0.0296", "-o", str(prof), "--json"]) == 0
+    assert "no chain of that mass" in json.loads(capsys.readouterr().out)["sim_refuses"]
+    assert main(["sim", "--vehicle", str(prof)]) == 2  # what the warning said
+    assert main(["calibrate", str(rest), "-o", str(prof), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["sim_refuses"] is None
