@@ -48,7 +48,8 @@ def test_that_a_trial_logged_the_cfclient_way_has_the_simulations_phases_until_t
         got = {p: t for p, t in got.items() if p != "flap"}
     assert list(got) == list(want)
     for p in want:
-        assert abs(got[p] - want[p]) <= TOLERANCE_S, p
+        # both on the 10 ms sample grid, summed in floats: 3 samples apart is within 30 ms
+        assert round(abs(got[p] - want[p]), 6) <= TOLERANCE_S, p
     if outcome == "perched":
         assert flight.outcome == "perched"
 
