@@ -16,7 +16,7 @@ EDGES: dict[str, tuple[float, float, float, float]] = {
     "approachThrust_N": (-0.001, 0.6388, 0.0, 0.6387),
     "approachDuration_s": (0.004, 60.006, 0.01, 60.0),
     "impactAcc_g": (0.499, 16.001, 0.5, 16.0),
-    "armDelay_s": (-0.001, 4.0, 0.0, 3.99),  # below approachDuration_s (4 s)
+    "armDelay_s": (-0.001, 1.5, 0.0, 1.49),  # below approachDuration_s (1.5 s)
     "kp": (-1e-6, 100.001, 0.0, 100.0),
     "kd": (-0.001, 100.5, 0.0, 100.0),
     "pdFullScale_N": (0.0099, 100.001, 0.01, 100.0),

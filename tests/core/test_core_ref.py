@@ -125,7 +125,7 @@ def test_that_the_c_core_and_the_reference_go_through_the_same_phases(strategy, 
 
 @pytest.mark.parametrize("acc_g", [15.999995, 15.99999, 16.0, 15.9999])
 def test_that_the_reference_and_the_c_core_agree_at_the_clip_limit(acc_g):
-    params = CoreParams(impactAcc_g=16.0, armDelay_s=3.0, clipTime_s=0.05)
+    params = CoreParams(impactAcc_g=16.0, approachDuration_s=4.0, armDelay_s=3.0, clipTime_s=0.05)
     c, r = Core(params), CoreRef(params)
     for i in range(8):
         acc = (0.001 * (i % 2), 0.001 * (i % 2), acc_g)

@@ -96,7 +96,11 @@ void ffAdapterParamsDefault(ffParams_t *params)
    * paper's 52000 raw is 0.447 N by Foerster's map: 0.387 N vertical against
    * 0.412 N weight, -0.58 m/s^2, 0.29 m lost in the first second. */
   params->approachThrust_N = 0.476f;
-  params->approachDuration_s = 4.0f;
+  /* At most 1.5 s, the firmware layer's default too (flipflap_params.c): at
+   * 30 deg the approach accelerates at up to g tan 30 deg = 5.7 m/s^2, so the
+   * paper's 2.4 m take 0.92 s without drag, and a missed wall ends 1.5 s on,
+   * not many metres. The sim's trials touch at 0.8 s (TrialConfig.approach_s). */
+  params->approachDuration_s = 1.5f;
   /* impactAcc_g: ffAdapterParamsSetSensor, per sensor */
   params->armDelay_s = 0.5f;
   params->kp = 0.1f;

@@ -238,10 +238,11 @@ def test_that_a_plant_hanging_still_is_not_a_perch_unless_the_core_says_so():
 
 def test_that_an_impact_the_core_never_detects_is_not_called_a_perch():
     # Defect 1 of issue 11: a gentle impact whose filtered peak stays under the detector's threshold
-    # (here the threshold at its maximum) leaves the core approaching: never a perch.
+    # (here the threshold at its maximum) leaves the core approaching: never a perch. The approach
+    # outlasts the trial, so the core is still approaching at its end.
     from sim_harness.core._ffcore import lib
 
-    core = CoreParams(impactAcc_g=lib.FF_CFG_IMPACT_ACC_MAX_Q16 / 65536.0)
+    core = CoreParams(impactAcc_g=lib.FF_CFG_IMPACT_ACC_MAX_Q16 / 65536.0, approachDuration_s=4.0)
     res = run_trial(TrialConfig(strategy="flip", v0_mps=0.3, duration_s=3.0, thrust_map="foerster", core=core),
                     record=False)
     assert res.metrics["impact_detect_t_s"] is None
