@@ -47,14 +47,15 @@ def test_that_the_flight_csv_gives_a_hover_and_a_motor_time_constant_with_uncert
     assert 0.0 < tau["sigma"] and tau["stretch_s"][0] > 4.9 and tau["residual_rms"] > 0
 
 
+def _recording(path, log):
+    logio.write_recording(path, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
+    return path
+
+
 def test_that_a_calibrated_profile_is_written_and_flies(tmp_path, capsys):
     p = load_vehicle("cf21")
-    rest = tmp_path / "rest"
-    log = syn.rest_log(p, 6.0, seed=7)
-    logio.write_recording(rest, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
-    hover = tmp_path / "hover"
-    log = syn.hover_steps_log(p, 0.08, duration_s=10.0, seed=8)
-    logio.write_recording(hover, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
+    rest = _recording(tmp_path / "rest", syn.rest_log(p, 6.0, seed=7))
+    hover = _recording(tmp_path / "hover", syn.hover_steps_log(p, 0.08, duration_s=10.0, seed=8))
     prof = tmp_path / "mine.toml"
     assert main(["calibrate", str(rest), str(hover), "--vehicle", "cf21", "-o", str(prof)]) == 0
     mine = load_vehicle(str(prof))
@@ -91,10 +92,7 @@ def test_that_the_flight_csvs_calibrated_profile_reaches_the_wall_in_the_sim(tmp
 
 
 def test_that_a_profile_of_a_weighed_mass_the_sim_cannot_fly_says_so_when_written(tmp_path, capsys):
-    p = load_vehicle("cf20")
-    rest = tmp_path / "rest"
-    log = syn.rest_log(p, 6.0, seed=7)
-    logio.write_recording(rest, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
+    rest = _recording(tmp_path / "rest", syn.rest_log(load_vehicle("cf20"), 6.0, seed=7))
     prof = tmp_path / "light.toml"
     assert main(["calibrate", str(rest), "--mass", "0.0296", "-o", str(prof)]) == 0
     out = capsys.readouterr().out
