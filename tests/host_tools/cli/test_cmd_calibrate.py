@@ -47,14 +47,15 @@ def test_that_the_flight_csv_gives_a_hover_and_a_motor_time_constant_with_uncert
     assert 0.0 < tau["sigma"] and tau["stretch_s"][0] > 4.9 and tau["residual_rms"] > 0
 
 
+def _recording(path, log):
+    logio.write_recording(path, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
+    return path
+
+
 def test_that_a_calibrated_profile_is_written_and_flies(tmp_path, capsys):
     p = load_vehicle("cf21")
-    rest = tmp_path / "rest"
-    log = syn.rest_log(p, 6.0, seed=7)
-    logio.write_recording(rest, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
-    hover = tmp_path / "hover"
-    log = syn.hover_steps_log(p, 0.08, duration_s=10.0, seed=8)
-    logio.write_recording(hover, {b.name: {"t_s": b.t_s, **b.values} for b in log.blocks}, {}, (), source="synthetic")
+    rest = _recording(tmp_path / "rest", syn.rest_log(p, 6.0, seed=7))
+    hover = _recording(tmp_path / "hover", syn.hover_steps_log(p, 0.08, duration_s=10.0, seed=8))
     prof = tmp_path / "mine.toml"
     assert main(["calibrate", str(rest), str(hover), "--vehicle", "cf21", "-o", str(prof)]) == 0
     mine = load_vehicle(str(prof))
@@ -75,3 +76,29 @@ def test_that_bad_input_is_one_line_and_exit_2(capsys, argv, words):
     assert main(["calibrate", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_that_the_flight_csvs_calibrated_profile_reaches_the_wall_in_the_sim(tmp_path, capsys):
+    # Its map scale (1.42 x cf20's) makes the dash read -0.72 g along body x: a zeroed start of the
+    # core's running mean took that for a hit on the first tick and the foot never reached the wall.
+    prof = tmp_path / "m.toml"
+    assert main(["calibrate", str(flight_csv()), "-o", str(prof)]) == 0
+    capsys.readouterr()
+    assert main(["sim", "--vehicle", str(prof), "--duration", "1.5", "--json"]) == 0
+    for trial in json.loads(capsys.readouterr().out)["trials"]:
+        m = trial["metrics"]
+        assert trial["outcome"] != "timed_out" and m["catches"] >= 1, trial["reason"]
+        assert m["impact_detect_t_s"] >= m["contact_t_s"]
+
+
+def test_that_a_profile_of_a_weighed_mass_the_sim_cannot_fly_says_so_when_written(tmp_path, capsys):
+    rest = _recording(tmp_path / "rest", syn.rest_log(load_vehicle("cf20"), 6.0, seed=7))
+    prof = tmp_path / "light.toml"
+    assert main(["calibrate", str(rest), "--mass", "0.0296", "-o", str(prof)]) == 0
+    out = capsys.readouterr().out
+    assert "warning: `flipflap sim` refuses it (airframe.mass_kg 0.0296 kg differs from its chain" in out
+    assert main(["calibrate", str(rest), "--mass", "0.0296", "-o", str(prof), "--json"]) == 0
+    assert "no chain of that mass" in json.loads(capsys.readouterr().out)["sim_refuses"]
+    assert main(["sim", "--vehicle", str(prof)]) == 2  # what the warning said
+    assert main(["calibrate", str(rest), "-o", str(prof), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["sim_refuses"] is None
