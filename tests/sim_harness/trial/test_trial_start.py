@@ -24,7 +24,9 @@ def test_that_the_core_reads_no_deceleration_on_its_first_ticks_in_the_dash(mode
     t, detect_g = r.log.signal("flipflap.detect")
     assert np.max(np.abs(detect_g[:5])) < 0.02, detect_g[:5]
     _, acc_x = r.log.signal("acc.x")
-    assert acc_x[0] < -0.4  # the dash's drag along body x: the mean starts there, not at 0
+    # the dash's drag along body x (-0.50 g at 30 deg, -0.39 g at the -30 deg wall's 25 deg): the mean
+    # starts there, not at 0
+    assert acc_x[0] < -0.3
 
 
 @pytest.mark.parametrize("thrust_scale", THRUST_SCALES)
