@@ -22,7 +22,7 @@ from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
 from host_tools.analysis.segment import PHASE_EVENT_NAMES, Sig
 from host_tools.logs.flightlog import FlightLog, LazyColumns, jsonable
-from host_tools.logs.cfcsv import looks_like_csv, session_of
+from host_tools.logs.cfcsv import looks_like_csv, session_of, split_starts
 from host_tools.logs.logio import detect_format, read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
@@ -39,16 +39,17 @@ def _field_text(event: str, key: str, value: Any) -> str:
     return str(value)
 
 
+def _is_cfclient_csv(path: Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return looks_like_csv(f.read(64))
+    except OSError:
+        return True  # read_log names the problem
+
+
 def _holds_cfclient_csv(folder: Path) -> bool:
     """A sweep's trials.csv beside `sim -o` recordings is not a log: only cfclient CSVs count."""
-    for p in folder.glob("*.csv"):
-        try:
-            with open(p, "rb") as f:
-                if looks_like_csv(f.read(64)):
-                    return True
-        except OSError:
-            return True  # read_log names the problem
-    return False
+    return any(_is_cfclient_csv(p) for p in folder.glob("*.csv"))
 
 
 #: One flight: a path, or the cfclient block files of one logging session.
@@ -75,6 +76,11 @@ def trial_paths(paths: Sequence[str]) -> list[Flight]:
             inside = sorted(str(c) for c in folder.iterdir() if is_recording(c))
             if inside:
                 out.extend(inside)
+                continue
+        if folder.is_dir() and not is_recording(folder) and _holds_cfclient_csv(folder):
+            starts = split_starts([c for c in folder.glob("*.csv") if _is_cfclient_csv(c)])
+            if len(starts) > 1:  # logging stopped and started again in one session: one flight per start
+                out.extend(str(g[0]) if len(g) == 1 else tuple(str(c) for c in g) for g in starts)
                 continue
         key = session_of(folder) if folder.is_file() and detect_format(folder) == "cfclient" else None
         if key is None:

@@ -47,10 +47,31 @@ def session_of(path: Path) -> str | None:
     One session is one flight: the files in one session folder (cfclient's connect time), or,
     outside such a folder, the files beside each other with the same start-time suffix."""
     parent = path.resolve().parent
-    if _CFCLIENT_SESSION_DIR.match(parent.name):
-        return str(parent)
     m = _CFCLIENT_STEM.match(path.stem)
-    return f"{parent}/{m.group('time')}" if m else None
+    if m:
+        # A session folder may hold several starts (logging stopped and started again): each is a flight.
+        return f"{parent}/{m.group('time')}"
+    return str(parent) if _CFCLIENT_SESSION_DIR.match(parent.name) else None
+
+
+def start_of(path: Path) -> str | None:
+    """The start-time suffix cfclient gave a block file (`imu-20261224T04-30-05.csv`), else None."""
+    m = _CFCLIENT_STEM.match(path.stem)
+    return m.group("time") if m else None
+
+
+def split_starts(paths: Sequence[Path]) -> list[list[Path]]:
+    """Block files grouped by their start-time suffix, in time order: one group per flight
+    (files without a suffix go with the first group)."""
+    groups: dict[str | None, list[Path]] = {}
+    for p in sorted(paths):
+        groups.setdefault(start_of(p), []).append(p)
+    plain = groups.pop(None, [])
+    starts = [groups[k] for k in sorted(groups)]
+    if not starts:
+        return [plain] if plain else []
+    starts[0] = sorted(plain + starts[0])
+    return starts
 
 
 def unwrap_ticks_ms(ts_ms: np.ndarray) -> np.ndarray:
@@ -128,6 +149,27 @@ def _warn_reordered(path: Path, ts_ms: np.ndarray, warn: list[str] | None) -> No
               f"{ts_ms[k - 1]:g} ms); the samples are read in time order", warn)
 
 
+#: A step this many times the block's median period is a gap (samples lost or logging paused):
+#: cfclient's ticks jitter by a millisecond or two at 10 ms, well under 3 periods.
+GAP_PERIODS = 3.0
+
+
+def _warn_spacing(path: Path, ts_ms: np.ndarray, warn: list[str] | None) -> None:
+    """Duplicate timestamps and gaps are kept as logged, never silently (sorted ts_ms)."""
+    if ts_ms.size < 3:
+        return
+    step = np.diff(ts_ms)
+    dup = np.flatnonzero(step == 0)
+    if dup.size:
+        _warn(f"{path}: {dup.size} duplicate timestamps (first {ts_ms[dup[0]]:g} ms)", warn)
+    period = float(np.median(step[step > 0])) if (step > 0).any() else 0.0
+    gaps = np.flatnonzero(step > GAP_PERIODS * period) if period > 0 else np.zeros(0, dtype=int)
+    if gaps.size:
+        k = int(gaps[np.argmax(step[gaps])])
+        _warn(f"{path}: {gaps.size} gaps of more than {GAP_PERIODS:g} sample periods ({period:g} ms); the largest "
+              f"{step[k]:g} ms after {ts_ms[k]:g} ms", warn)
+
+
 def _line_hint(exc: ValueError) -> str:
     # loadtxt counts rows from 0 after the header; people count lines from 1 with it.
     msg = str(exc).splitlines()[0]
@@ -148,6 +190,11 @@ def read_csv_files(
 ) -> FlightLog:
     """Merge block files of one flight into one log (time in s since power-on)."""
     warn: list[str] = []
+    starts = sorted({t for t in (start_of(p) for p in paths) if t is not None})
+    if len(starts) > 1:
+        raise LogFormatError(str(sorted(paths)[0].parent), None,
+                             f"the files hold {len(starts)} starts ({', '.join(starts)}), each its own flight: "
+                             "give one start's files (analyze, plot and replay split a folder by start)")
     groups: dict[tuple[str, ...], list[tuple[Path, np.ndarray, np.ndarray]]] = {}
     for p in sorted(paths):
         names, ts_ms, rows = parse_csv(p, warn)
@@ -171,6 +218,8 @@ def read_csv_files(
         ts = np.concatenate([p[1] for p in parts])
         rows = np.concatenate([p[2] for p in parts])
         order = np.argsort(ts, kind="stable")
+        if meta is None:  # a recording's blocks may be event-driven (a converted uSD log): no fixed period
+            _warn_spacing(parts[0][0], ts[order], warn)
         bname = block_name_for(parts[0][0])
         while bname in used_names:
             bname += "_"

@@ -30,10 +30,13 @@ def _held(log: FlightLog, name: str, t_s: np.ndarray) -> np.ndarray:
     return x[i]
 
 
-def write_cfclient_session(log: FlightLog, folder: Path, period_ms: int = 10, position: bool = False) -> tuple[Path, ...]:
+def write_cfclient_session(log: FlightLog, folder: Path, period_ms: int = 10, position: bool = False,
+                           start: str = SESSION, later_ms: int = 0) -> tuple[Path, ...]:
     """(imu file, state file[, position file]) written into `folder`/<session>/; times on cfclient's ms
     clock. position: a third block with stateEstimate.x, the simulated CoM's distance along the wall's
-    normal (what a positioning deck's estimate would log, here without its noise)."""
+    normal (what a positioning deck's estimate would log, here without its noise). start, later_ms: the
+    files' start-time suffix and how long after power-on plus the first start it began (a second start
+    in the same session, as when logging is stopped and started again)."""
     session = folder / SESSION
     session.mkdir(parents=True, exist_ok=True)
     t0, t1 = log.time_span_s()
@@ -45,7 +48,7 @@ def write_cfclient_session(log: FlightLog, folder: Path, period_ms: int = 10, po
         ticks_ms = np.arange(int(t0 * 1000) + offset_ms, int(t1 * 1000), period_ms)
         t_s = ticks_ms / 1000.0
         cols = [_held(log, "sim.x" if n == "stateEstimate.x" else n, t_s) for n in names]
-        path = session / f"{block}-{SESSION}.csv"
-        path.write_text(block_csv_text(names, t_s + POWER_ON_MS / 1000.0, cols))
+        path = session / f"{block}-{start}.csv"
+        path.write_text(block_csv_text(names, t_s + (POWER_ON_MS + later_ms) / 1000.0, cols))
         out.append(path)
     return tuple(out)

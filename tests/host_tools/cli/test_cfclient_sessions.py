@@ -48,3 +48,32 @@ def test_that_files_outside_a_session_folder_merge_by_their_start_time_suffix(tm
     assert main(["analyze", *files, "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert len(doc["trials"]) == 2 and SESSION in doc["trials"][0]["file"]
+
+
+def _two_starts(tmp_path):
+    """One session folder, logging stopped and started again 10 s later: the audit's case."""
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=2.0), record=True)
+    first = write_cfclient_session(res.log, tmp_path)
+    second = write_cfclient_session(res.log, tmp_path, start="20261224T10-00-10", later_ms=10_000)
+    return first, second
+
+
+def test_that_a_session_folder_with_two_starts_is_two_flights(tmp_path, capsys):
+    first, second = _two_starts(tmp_path)
+    assert main(["analyze", str(first[0].parent), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["n"] == 2 and doc["perched"] == 2
+    assert ["20261224T10-00-10" in t["file"] for t in doc["trials"]] == [False, True]
+
+
+def test_that_the_two_starts_given_as_files_are_two_flights(tmp_path, capsys):
+    first, second = _two_starts(tmp_path)
+    assert main(["analyze", *map(str, first + second), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n"] == 2
+
+
+def test_that_compare_on_a_folder_of_two_starts_asks_for_one(tmp_path, capsys):
+    first, _ = _two_starts(tmp_path)
+    assert main(["compare", str(first[0].parent)]) == 2
+    err = capsys.readouterr().err
+    assert "holds 2 trials" in err and "Traceback" not in err

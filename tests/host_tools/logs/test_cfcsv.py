@@ -32,12 +32,12 @@ def test_that_two_block_files_of_one_flight_keep_their_own_time_bases(tmp_path):
     assert sorted(b.name for b in log.blocks) == ["est", "imu"]
 
 
-def test_that_files_of_the_same_block_from_two_starts_are_merged_in_time(tmp_path):
-    a = _write(tmp_path / "imu-20260101T10-00-05.csv", "Timestamp,acc.x\n3000,3\n3010,4\n")
-    b = _write(tmp_path / "imu-20260101T10-00-00.csv", "Timestamp,acc.x\n1000,1\n1010,2\n")
-    log = read_log(tmp_path)  # a cfclient logdata folder
-    assert log.signal("acc.x")[1].tolist() == [1, 2, 3, 4]
-    assert log.meta["files"] == [b.name, a.name]
+def test_that_a_folder_holding_two_starts_is_not_read_as_one_flight(tmp_path):
+    # Each start is its own flight (docs/logs.md); the commands split the folder (trial_paths).
+    _write(tmp_path / "imu-20260101T10-00-05.csv", "Timestamp,acc.x\n3000,3\n3010,4\n")
+    _write(tmp_path / "imu-20260101T10-00-00.csv", "Timestamp,acc.x\n1000,1\n1010,2\n")
+    with pytest.raises(LogFormatError, match="2 starts \\(20260101T10-00-00, 20260101T10-00-05\\)"):
+        read_log(tmp_path)  # a cfclient logdata folder
 
 
 def test_that_a_signal_in_two_differently_shaped_blocks_is_an_error(tmp_path):
@@ -111,3 +111,27 @@ def test_that_a_row_with_a_missing_or_extra_column_names_its_line_and_field_coun
     p = _write(tmp_path / "imu.csv", "Timestamp,acc.x,acc.y\n" + body)
     with pytest.raises(LogFormatError, match=rf"line {line} has {fields} fields, the header has 3$"):
         read_log(p)
+
+
+def test_that_files_of_two_starts_do_not_merge_into_one_flight(tmp_path):
+    a = tmp_path / "imu-20261224T04-30-05.csv"
+    b = tmp_path / "imu-20261224T04-30-15.csv"
+    a.write_text("Timestamp,acc.x\n0,1\n10,1\n20,1\n")
+    b.write_text("Timestamp,acc.x\n10000,1\n10010,1\n10020,1\n")
+    with pytest.raises(LogFormatError, match="2 starts .*04-30-05, 20261224T04-30-15"):
+        read_csv_files([a, b])
+
+
+def test_that_duplicate_timestamps_and_gaps_are_warned_of(tmp_path):
+    f = tmp_path / "imu.csv"
+    f.write_text("Timestamp,acc.x\n0,1\n10,1\n10,1\n20,1\n30,1\n530,1\n540,1\n")
+    log = read_csv_files([f])
+    assert any("1 duplicate timestamps (first 10 ms)" in w for w in log.warnings)
+    assert any("1 gaps of more than 3 sample periods (10 ms); the largest 500 ms after 30 ms" in w
+               for w in log.warnings)
+
+
+def test_that_evenly_spaced_samples_warn_of_nothing(tmp_path):
+    f = tmp_path / "imu.csv"
+    f.write_text("Timestamp,acc.x\n0,1\n10,1\n21,1\n30,1\n40,1\n")
+    assert read_csv_files([f]).warnings == []
