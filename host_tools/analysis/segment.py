@@ -350,7 +350,8 @@ def _maneuver(t: np.ndarray, decel_x: np.ndarray, pitch_rate: np.ndarray, p: Imu
     the integrated rate's (a 100 Hz log integrates a fast flip short)."""
     runs = _runs(decel_x > p.impact_g)
     if not runs:
-        top = float(np.max(decel_x)) if decel_x.size else 0.0
+        finite = decel_x[np.isfinite(decel_x)]
+        top = float(np.max(finite)) if finite.size else 0.0
         return f"no deceleration along body x above {p.impact_g:g} g (the largest: {top:.2f} g)"
     dt = np.diff(t, prepend=t[0])
     pitch = np.cumsum(pitch_rate * dt)  # [deg], rectangle rule: the flip is tens of degrees, not fractions

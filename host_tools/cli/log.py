@@ -118,13 +118,19 @@ def non_finite_warnings(log: FlightLog, where: str) -> list[str]:
 
 def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str, check_finite: bool = True) -> list[FlightLog]:
     """Read each flight, printing its reader's warnings to stderr once. check_finite: also warn of NaN
-    or inf in the analysed signals of a uSD log (decoding them: `log info` does not)."""
+    or inf in the analysed signals of a uSD log (decoding them: `log info` does not), and mend them
+    (FlightLog.with_finite) for the analysis; `log convert` keeps what was logged."""
     logs = []
     for p in paths:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             log = read_log(list(p) if isinstance(p, tuple) else p, ignore_crc=ignore_crc)
         found = log.warnings + (non_finite_warnings(log, flight_label(p)) if check_finite else [])
+        if check_finite:
+            log, mended = log.with_finite(ANALYSED)
+            if mended:
+                found.append(f"{flight_label(p)}: the non-finite samples of {', '.join(mended)} are read as the "
+                             "line between their neighbours (one NaN would make every integral and maximum NaN)")
         for w in found:
             print(f"{prog}: warning: {w}", file=sys.stderr)
         logs.append(log)

@@ -16,7 +16,7 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Iterator, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -183,6 +183,39 @@ class FlightLog:
     def duration_s(self) -> float:
         a, b = self.time_span_s()
         return b - a
+
+    def with_finite(self, names: Sequence[str]) -> tuple["FlightLog", tuple[str, ...]]:
+        """This log with each NaN or inf sample of `names` replaced by the straight line between its
+        finite neighbours (the nearest one at an end), and the names so mended. Integrating a rate
+        or taking a maximum over one NaN gives NaN for the whole trial; a sample's neighbours are 10 ms
+        apart at the slowest rate logged. A signal with no finite sample is left as it is."""
+        mended: list[str] = []
+        blocks = []
+        for b in self.blocks:
+            fixed: dict[str, np.ndarray] = {}
+            for n in names:
+                if n not in b.values:
+                    continue
+                x = b.values[n]
+                bad = ~np.isfinite(x)
+                if bad.any() and not bad.all():
+                    x = x.copy()
+                    x[bad] = np.interp(b.t_s[bad], b.t_s[~bad], x[~bad])
+                    fixed[n] = x
+            if not fixed:
+                blocks.append(b)
+                continue
+            mended.extend(fixed)
+            if isinstance(b.values, LazyColumns):
+                old = b.values
+                loaders = {n: (lambda a=fixed[n]: a) if n in fixed else (lambda n=n: old[n]) for n in old}
+                values: Mapping[str, np.ndarray] = LazyColumns(loaders, old.n)
+            else:
+                values = {**b.values, **fixed}
+            blocks.append(Block(b.name, b.t_s, values))
+        if not mended:
+            return self, ()
+        return FlightLog(tuple(blocks), self.meta, self.events, self.source), tuple(mended)
 
     def events_named(self, name: str) -> tuple[Event, ...]:
         return tuple(e for e in self.events if e.name == name)

@@ -131,6 +131,8 @@ def test_that_nan_samples_in_a_usd_log_are_warned_about_by_analyze(tmp_path, cap
     p.write_bytes(encode_usd(types, recs))
     assert main(["analyze", str(p)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"flipflap analyze: warning: {p}: acc.x has 2 non-finite samples (first nan at t = 0.050 s)"]
+    assert err == [f"flipflap analyze: warning: {p}: acc.x has 2 non-finite samples (first nan at t = 0.050 s)",
+                   f"flipflap analyze: warning: {p}: the non-finite samples of acc.x are read as the line between "
+                   "their neighbours (one NaN would make every integral and maximum NaN)"]
     assert main(["log", "info", str(p)]) == 0  # reads nothing it does not show: no decoding, no warning
     assert capsys.readouterr().err == ""
