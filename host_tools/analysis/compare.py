@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from host_tools.analysis.groups import inferred_strategy
 from host_tools.analysis.metrics import CONTACT_GUARD_S, ESTIMATED, THETA_SIGNALS, pitch_deg, theta_deg, trial_metrics
 from host_tools.analysis.segment import FLAP, FLIP, Segmentation, Sig, segment
 from host_tools.errors import UsageError
@@ -78,10 +79,7 @@ def conditions(log: FlightLog, seg: Segmentation | None = None) -> Conditions:
         pitch, psrc = float(np.interp(t_pre, got[0], got[1])), got[2]
     else:
         pitch, psrc = None, "no pitch logged"
-    strategy, ssrc = None, f"needs {' and '.join(Sig.REAR_MOTORS)}"
-    if all(log.has(m_) for m_ in Sig.REAR_MOTORS):
-        strategy = "flip-and-flap" if seg.first(FLAP) is not None else "flip"
-        ssrc = "the rear pair " + ("ramped up after the impact" if strategy == "flip-and-flap" else "stayed off")
+    strategy, ssrc = inferred_strategy(log, seg)
     est = m.impact_speed_mps is None or m.impact_speed_method.startswith(ESTIMATED)
     return Conditions(m.impact_speed_mps, m.impact_speed_method, est, pitch, psrc, strategy, ssrc)
 

@@ -39,6 +39,10 @@ POSITION_SPAN_S = 0.05
 #: the tick that sees it, and the firmware's 30 Hz acc filter delays the spike a few ms more (the
 #: model at 2 m/s: contact at 0.799 s, spike at 0.810 s, the speed already down to 0.84 m/s at 0.800 s).
 CONTACT_GUARD_S = 0.02
+#: Within this of level [deg] the vehicle is taken to be on its stand or hovering, where the speed
+#: integral starts: a hover holds its attitude within a few degrees, and the approach pitches 20-30 deg
+#: (the paper's 30, the first flight's 20; README).
+LEVEL_DEG = 5.0
 #: Every impact speed not measured says so by starting with this word.
 ESTIMATED = "estimated:"
 
@@ -191,27 +195,34 @@ def _impact_speed(log: FlightLog, seg: Segmentation) -> tuple[float | None, str]
         return None, f"needs {Sig.ACC[0]} and {Sig.ACC[2]}"
     t, ax = log.signal(Sig.ACC[0])
     az = log.signal(Sig.ACC[2])[1]
+    pitch_name = next((n for n in (Sig.PITCH, Sig.APP_PITCH) if log.has(n)), None)
+    if pitch_name is None:
+        # Assuming level would project the approach's tilted thrust as speed (an IMU-only log of a
+        # 2.0 m/s trial gave 3.75 m/s): without the pitch there is no honest number.
+        return None, (f"needs {Sig.PITCH} or {Sig.APP_PITCH}: the pitch projects the accelerometer onto the "
+                      f"horizontal, and {Sig.GYRO[1]} gives only its change")
+    tp, pp = log.signal(pitch_name)
     approach = [s for s in seg.segments if s.phase == APPROACH]
     if approach and not seg.method.startswith("imu"):
         t0, why = approach[0].t_start_s, "from the logged approach start"
     else:
         t0 = max(float(t[0]) if t.size else t_imp, t_imp - APPROACH_MAX_S)
-        why = f"over the last {t_imp - t0:.2f} s (approach start unknown)"
+        # The integral gives only the change of speed: it starts where the vehicle was last level
+        # (on its stand or hovering), else the log began mid-approach at a speed no IMU can tell.
+        before = (tp >= t0) & (tp < t_imp)
+        level = np.flatnonzero(before & (np.abs(pp) <= LEVEL_DEG))
+        if not level.size:
+            first = float(pp[np.flatnonzero(before)[0]]) if before.any() else float("nan")
+            return None, (f"unknown: the log starts during the approach (pitch {first:.0f} deg at t = {t0:.3f} s, "
+                          f"never within {LEVEL_DEG:g} deg of level before the impact): the accelerometer gives only "
+                          "the change of speed, not the speed it started with")
+        t0 = float(tp[level[-1]])
+        why = f"from the last level pitch at t = {t0:.3f} s, {t_imp - t0:.2f} s before the impact"
     w = (t >= t0) & (t < t_imp)  # the impact sample itself is the spike, not the approach
     tw, axw, azw = t[w], ax[w], az[w]
     if tw.size < 2:
         return None, "too few samples before the impact"
-    if log.has(Sig.PITCH):
-        tp, pp = log.signal(Sig.PITCH)
-        th, src = np.radians(np.interp(tw, tp, pp)), Sig.PITCH
-    elif log.has(Sig.APP_PITCH):
-        tp, pp = log.signal(Sig.APP_PITCH)
-        th, src = np.radians(np.interp(tw, tp, pp)), Sig.APP_PITCH
-    else:
-        # Assuming level would project the approach's tilted thrust as speed (an IMU-only log of a
-        # 2.0 m/s trial gave 3.75 m/s): without the pitch there is no honest number.
-        return None, (f"needs {Sig.PITCH} or {Sig.APP_PITCH}: the pitch projects the accelerometer onto the "
-                      f"horizontal, and {Sig.GYRO[1]} gives only its change")
+    th, src = np.radians(np.interp(tw, tp, pp)), pitch_name
     # body x = (cos, sin), body z = (-sin, cos) in (forward, up) with pitch nose-up positive
     a_fwd = G0_MPS2 * (axw * np.cos(th) - azw * np.sin(th))
     v = float(np.sum(0.5 * (a_fwd[1:] + a_fwd[:-1]) * np.diff(tw)))

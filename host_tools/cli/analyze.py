@@ -19,7 +19,7 @@ from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.analysis.metrics import trial_metrics
 from host_tools.analysis.segment import segment
-from host_tools.analysis.groups import group_of, perch_rates
+from host_tools.analysis.groups import group_of_log, perch_rates
 from host_tools.analysis.stats import wilson_interval
 
 
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     files = trial_paths(args.files)
     logs = load_logs(files, args.ignore_crc, "flipflap analyze")
     results = [analyze(flight_label(p), log) for p, log in zip(files, logs)]
-    groups = perch_rates((group_of(log.meta), r["metrics"]["perched"])
+    groups = perch_rates((group_of_log(log), r["metrics"]["perched"])
                          for r, log in zip(results, logs) if r["metrics"]["trial"])
     trials = [r for r in results if r["metrics"]["trial"]]
     k = sum(1 for r in trials if r["metrics"]["perched"])

@@ -22,9 +22,10 @@ import numpy as np
 
 from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.cli.log import flight_label, load_logs, trial_paths
-from host_tools.analysis.groups import Group, group_of
+from host_tools.analysis.groups import Group, group_of_log
 from host_tools.errors import UsageError
 from host_tools.analysis.metrics import find_meta, trial_metrics
+from host_tools.analysis.segment import segment
 from host_tools.plots.flight import FORMATS, plot_success_vs_speed, save_figure, trial_figure
 
 
@@ -103,20 +104,28 @@ def _success_figure(args: argparse.Namespace):
             v.append(float(row["v0_mps"]))
             ok.append(row["outcome"] == "perched")
     files = trial_paths(logs_given)
+    off_axis = 0
     for flight, log in zip(files, load_logs(files, args.ignore_crc, "flipflap plot")):
         path = flight_label(flight)
-        m = trial_metrics(log)
+        seg = segment(log)
+        m = trial_metrics(log, seg)
         if not m.trial:
             print(f"flipflap plot: {path}: left out, no trial ({m.note})", file=sys.stderr)
             continue
         if m.impact_speed_mps is None or not math.isfinite(m.impact_speed_mps):
-            got = "no" if m.impact_speed_mps is None else f"a non-finite ({m.impact_speed_mps})"
-            raise UsageError(f"{path}: {got} impact speed ({m.impact_speed_method})")
-        v, ok = curves.setdefault(("logs", group_of(log.meta, with_speed=False)), ([], []))
+            # A speed axis takes only speeds the log shows; one it cannot show stays off the axis.
+            got = "unknown" if m.impact_speed_mps is None else f"not finite ({m.impact_speed_mps})"
+            print(f"flipflap plot: {path}: left off the speed axis, its impact speed is {got} "
+                  f"({m.impact_speed_method})", file=sys.stderr)
+            off_axis += 1
+            continue
+        v, ok = curves.setdefault(("logs", group_of_log(log, seg, with_speed=False)), ([], []))
         v.append(m.impact_speed_mps)
         ok.append(m.perched)
     if not curves:
-        raise UsageError(f"none of the {len(args.files)} logs holds a trial: nothing to plot")
+        why = f" ({off_axis} trial{'s' if off_axis > 1 else ''} without one)" if off_axis else ""
+        raise UsageError(f"none of the {len(args.files)} logs holds a trial with a known impact speed{why}: "
+                         "nothing to plot")
     every = [x for v, _ in curves.values() for x in v]
     lo, hi = min(every), max(every)
     # One set of bins for every curve, so their points line up speed for speed.

@@ -20,7 +20,7 @@ def test_that_impact_speed_is_integrated_from_the_approach_within_3_percent():
 def test_that_impact_speed_without_phases_is_integrated_too_and_says_so():
     m = trial_metrics(synthetic_trial(with_app=False, rate_hz=100.0))
     assert m.impact_speed_mps == pytest.approx(V0_TRUE, rel=0.05)
-    assert "approach start unknown" in m.impact_speed_method
+    assert "from the last level pitch at t = 0.410 s" in m.impact_speed_method  # 3 deg into the 0.4 s tilt
 
 
 def test_that_a_simulations_v0_is_taken_from_its_metadata():

@@ -148,8 +148,11 @@ def test_that_a_success_plot_of_a_log_with_nan_imu_names_the_file_in_one_line(tm
     assert main(["plot", "--kind", "success", str(p), "-o", str(tmp_path / "s.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     errors = [line for line in err if ": error: " in line]
-    assert len(errors) == 1 and f"{p}: a non-finite (nan) impact speed" in errors[0]
-    assert all("non-finite samples" in line for line in err if line not in errors)  # the NaNs were warned of
+    assert errors == ["flipflap plot: error: none of the 1 logs holds a trial with a known impact speed "
+                      "(1 trial without one): nothing to plot"]
+    off = [line for line in err if f"{p}: left off the speed axis, its impact speed is not finite (nan)" in line]
+    assert len(off) == 1
+    assert all("non-finite samples" in line for line in err if line not in errors + off)  # the NaNs were warned of
     assert not (tmp_path / "s.png").exists()
 
 

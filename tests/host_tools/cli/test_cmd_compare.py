@@ -51,12 +51,13 @@ def test_that_a_rerun_takes_the_impact_speed_from_the_logged_position_unflagged(
     assert doc["same_outcome"] and abs(doc["phase_from_impact_s"]["flap"]["error"]) <= 0.030
 
 
-def test_that_a_rerun_on_an_estimated_speed_out_of_range_says_so_and_asks_for_v0(tmp_path, capsys):
-    # The simulated log starts at speed: the accelerometer's integral, assuming a still start, gives ~0.05 m/s.
+def test_that_a_rerun_of_a_log_that_starts_at_speed_says_the_speed_is_unknown_and_asks_for_v0(tmp_path, capsys):
+    # The simulated log starts at speed: the accelerometer's integral from a still start gave ~0.05 m/s.
     flight, _ = _flight_and_sim(tmp_path)
     assert main(["compare", flight]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "its impact speed is estimated:" in err[0] and "give --v0" in err[0]
+    assert len(err) == 1 and "impact speed is unknown (unknown: the log starts during the approach" in err[0]
+    assert "give --v0" in err[0]
     assert main(["compare", flight, "--v0", str(V0_MPS)]) == 0
     assert "v0 2.00 m/s (--v0)" in capsys.readouterr().out
 
