@@ -15,7 +15,7 @@ import numpy as np
 
 from host_tools.analysis.groups import inferred_strategy
 from host_tools.analysis.metrics import CONTACT_GUARD_S, ESTIMATED, THETA_SIGNALS, pitch_deg, theta_deg, trial_metrics
-from host_tools.analysis.segment import FLAP, FLIP, Segmentation, Sig, segment
+from host_tools.analysis.segment import DETACHED, FLAP, FLIP, Segmentation, Sig, segment
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog
 
@@ -41,10 +41,22 @@ class Conditions:
     strategy_source: str
 
 
+#: The simulation's outcomes a flight log cannot tell from another, and what the log shows instead:
+#: the body's hit above the foot (over_rotated) and the foot letting go before the apex (bounced)
+#: are seen by the plant, not by a log, which shows the fall that follows.
+AS_LOGGED = {"over_rotated": DETACHED, "bounced": DETACHED}
+
+
+def as_logged(sim_outcome: str) -> str:
+    """The sim's outcome in the vocabulary of a flight log."""
+    return AS_LOGGED.get(sim_outcome, sim_outcome)
+
+
 @dataclass(frozen=True)
 class Comparison:
     flight_outcome: str
     sim_outcome: str
+    sim_outcome_as_logged: str  # what a flight log would show of sim_outcome (as_logged)
     phase_from_impact_s: dict[str, dict[str, float | None]]  # phase -> {"flight", "sim", "error"}
     pitch_rms_deg: float | None
     theta_rms_deg: float | None
@@ -55,7 +67,8 @@ class Comparison:
 
     @property
     def same_outcome(self) -> bool:
-        return self.flight_outcome == self.sim_outcome
+        """In the log's vocabulary: a flight cannot be told to have over-rotated."""
+        return self.flight_outcome == self.sim_outcome_as_logged
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)
@@ -118,6 +131,10 @@ def compare(flight: FlightLog, sim: FlightLog, window_s: float = WINDOW_S) -> Co
     end = {"flight": fseg.segments[-1].t_start_s - tf, "sim": sseg.segments[-1].t_start_s - ts}
     phases[f"end ({fseg.segments[-1].phase} / {sseg.segments[-1].phase})"] = {**end, "error": end["flight"] - end["sim"]}
     notes = []
+    sim_seen = as_logged(sseg.outcome)
+    if sim_seen != sseg.outcome:
+        notes.append(f"the sim's {sseg.outcome} is compared as {sim_seen}: a log does not see what the plant "
+                     "does (the body's hit, the foot letting go), only the fall after it")
     pf, ps = pitch_deg(flight, tf), pitch_deg(sim, ts)
     pitch_rms = None
     if pf is not None and ps is not None:
@@ -131,6 +148,6 @@ def compare(flight: FlightLog, sim: FlightLog, window_s: float = WINDOW_S) -> Co
     else:
         theta_note = f"needs {' or '.join(THETA_SIGNALS)} in both logs"
     rates = {"flight": _peak_rate(flight, tf, window_s), "sim": _peak_rate(sim, ts, window_s)}
-    return Comparison(fseg.outcome, sseg.outcome, phases, pitch_rms, theta_rms, theta_note, rates, window_s,
+    return Comparison(fseg.outcome, sseg.outcome, sim_seen, phases, pitch_rms, theta_rms, theta_note, rates, window_s,
                       tuple(notes))
 

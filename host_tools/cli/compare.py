@@ -90,7 +90,8 @@ def _fmt(x: float | None, unit: str, digits: int = 3) -> str:
 
 def print_text(flight: str, sim_words: str, c: Comparison) -> None:
     print(f"flight: {flight}: {c.flight_outcome}")
-    print(f"sim:    {sim_words}: {c.sim_outcome}")
+    seen = "" if c.sim_outcome_as_logged == c.sim_outcome else f" (a log shows: {c.sim_outcome_as_logged})"
+    print(f"sim:    {sim_words}: {c.sim_outcome}{seen}")
     print("phase start from each impact  flight       sim          flight - sim")
     for phase, v in c.phase_from_impact_s.items():
         print(f"  {phase:<28} {_fmt(v['flight'], 's'):<12} {_fmt(v['sim'], 's'):<12} {_fmt(v['error'], 's')}")

@@ -74,3 +74,21 @@ def test_that_rerun_options_beside_a_given_sim_are_refused(tmp_path, capsys):
     flight, sim = _flight_and_sim(tmp_path)
     assert main(["compare", flight, sim, "--wall", "-30"]) == 2
     assert "they go without SIM" in capsys.readouterr().err
+
+
+def test_that_an_over_rotated_sim_is_compared_in_the_logs_vocabulary(tmp_path, capsys):
+    # At 3 m/s the model's body hits the wall above the foot; the log of that trial shows a fall.
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=3.0), record=True)
+    assert res.outcome == "over_rotated"
+    flight = str(write_cfclient_session(res.log, tmp_path / "flight")[0].parent)
+    sim = tmp_path / "sim"
+    meta = json.loads(json.dumps(res.log.meta, default=lambda o: None))
+    logio.write_recording(sim, {b.name: {"t_s": b.t_s, **b.values} for b in res.log.blocks}, meta, res.log.events,
+                          source="sim")
+    doc = _json(capsys, ["compare", flight, str(sim), "--json"])
+    assert doc["flight_outcome"] == "detached" and doc["sim_outcome"] == "over_rotated"
+    assert doc["sim_outcome_as_logged"] == "detached" and doc["same_outcome"]
+    assert any("the sim's over_rotated is compared as detached" in n for n in doc["notes"])
+    assert main(["compare", flight, str(sim)]) == 0
+    out = capsys.readouterr().out
+    assert ": over_rotated (a log shows: detached)" in out and "outcome                         the same" in out
