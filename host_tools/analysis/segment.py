@@ -420,6 +420,7 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
     # after the impact, whichever its sign (it depends on where the leg sits), and the flap starts
     # where that rotation reverses.
     i_flap = None
+    i_motors_off = None  # where the rear pair stops after the flap: the app's perched (the PD hands over)
     fast = np.flatnonzero(np.abs(pitch_rate[i_flip:]) > p.flip_rate_dps)
     if all(log.has(m) for m in Sig.REAR_MOTORS):
         rear = np.minimum(*(_on(t, *log.signal(m)) for m in Sig.REAR_MOTORS))
@@ -432,6 +433,8 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
         on_again = np.flatnonzero(after[int(off[0]):] >= floor + p.motor_on_cmd) if off.size else np.zeros(0, int)
         i_flap = i_imp + int(off[0]) + int(on_again[0]) if on_again.size else t.size - 1
         i_flap = max(i_flap, i_flip)
+        stop = np.flatnonzero(rear[i_flap:] < floor + p.motor_on_cmd) if on_again.size else np.zeros(0, int)
+        i_motors_off = i_flap + int(stop[0]) if stop.size else None
     elif fast.size:
         r0 = i_flip + int(fast[0])
         direction = np.sign(pitch_rate[r0])
@@ -441,6 +444,10 @@ def segment_imu(log: FlightLog, p: ImuSegmentationThresholds = ImuSegmentationTh
     if i_flap is None:  # no rotation at all: no flip
         i_flap = i_flip
 
+    # Still while the rear pair is still braking (15-60 % in the model's last 0.4 s) is the flap's
+    # tail, not yet a perch: with the motors logged the perch starts where they stop.
+    if i_quiet is not None and i_motors_off is not None and i_motors_off > i_quiet:
+        i_quiet = i_motors_off
     # The first stop ends the trial; before the flap turn was found it ends the flip itself.
     stops = sorted((i, kind) for i, kind in ((i_quiet, PERCHED), (i_fall, DETACHED)) if i is not None)
     in_flip = bool(stops) and stops[0][0] < i_flap

@@ -78,3 +78,33 @@ def test_that_the_flap_is_found_above_an_idle_floor_of_motors_that_never_stop(tm
         blocks["state"][m] = blocks["state"][m] + 3000.0
     idle = segment(FlightLog.from_blocks(blocks, source="cfclient"))
     assert abs(idle.first("flap") - segment(log).first("flap")) <= 0.010
+
+
+#: The log's perch starts where the rear pair's command reaches its floor; the app declares perched
+#: a few ticks later, when its settled check (rate, band, 1 g) has held perchHold (0.3 s by default).
+PERCH_EARLY_S = 0.050
+
+
+#: On the 30 deg overhang the model's trials end in the app's timeout or abort, which the log cannot
+#: show (the phases test covers them up to there); on the others every trial ends perched or detached.
+ENDED = [(s, v0, wall) for s, v0, wall in ENVELOPE if wall != 30.0]
+
+
+@pytest.mark.parametrize("strategy, v0, wall", ENDED)
+def test_that_the_end_phase_starts_where_the_simulations_does(strategy, v0, wall, tmp_path):
+    sim, flight, _ = _sim_and_cfclient(strategy, v0, wall, tmp_path)
+    end_f, end_s = flight.segments[-1], sim.segments[-1]
+    assert end_f.phase == end_s.phase and end_s.phase in ("perched", "detached")
+    error = end_f.t_start_s - POWER_ON_MS / 1000 - end_s.t_start_s
+    early = PERCH_EARLY_S if end_s.phase == "perched" else TOLERANCE_S
+    assert -early - 1e-9 <= error <= TOLERANCE_S, error
+
+
+def test_that_the_2_mps_flip_from_imu_alone_reaches_its_apex_24_deg_from_the_impact(tmp_path):
+    # The figure docs/logs.md quotes: analyze's "flip apex pitch" of the acc + gyro.y log.
+    from host_tools.analysis.metrics import trial_metrics
+
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=2.0), record=True)
+    imu, _ = write_cfclient_session(res.log, tmp_path)
+    m = trial_metrics(read_log(imu))
+    assert round(m.peak_flip_angle_deg, 1) == -23.9 and "the change since the impact" in m.peak_flip_angle_source

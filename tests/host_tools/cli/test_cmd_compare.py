@@ -36,6 +36,8 @@ def test_that_a_flight_compared_with_the_sim_that_made_it_agrees_within_30_ms_an
     assert doc["flight_outcome"] == doc["sim_outcome"] == "perched" and doc["same_outcome"]
     for phase in ("flip", "flap"):
         assert abs(doc["phase_from_impact_s"][phase]["error"]) <= 0.030, phase
+    # where the motors stop, before the app's settled check has held (test_segment_cfclient.PERCH_EARLY_S)
+    assert -0.050 <= doc["phase_from_impact_s"]["end (perched / perched)"]["error"] <= 0.0
     assert doc["pitch_rms_deg"] < 3.0  # 100 Hz sampling and the integrated gyro's rectangle error
     assert doc["peak_pitch_rate_dps"]["flight"] == pytest.approx(doc["peak_pitch_rate_dps"]["sim"], rel=0.05)
     assert doc["theta_rms_deg"] is None and "needs sim.theta or flipflap.theta" in doc["theta_note"]
