@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import Any
 
-from host_tools.cli.log import flight_label, load_logs, trial_paths
+from host_tools.cli.log import about, flight_label, load_logs, trial_paths
+from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.analysis.metrics import trial_metrics
 from host_tools.analysis.segment import segment
@@ -70,9 +72,25 @@ def _not_computed(m: dict[str, Any]) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    files = trial_paths(args.files)
-    logs = load_logs(files, args.ignore_crc, "flipflap analyze")
-    results = [analyze(flight_label(p), log) for p, log in zip(files, logs)]
+    flights = trial_paths(args.files)
+    files, logs, results, failed = [], [], [], 0
+    for flight in flights:
+        path = flight_label(flight)
+        try:
+            with about(path):
+                (log,) = load_logs([flight], args.ignore_crc, "flipflap analyze")
+                result = analyze(path, log)
+        except UsageError as exc:
+            if len(flights) == 1:
+                raise
+            failed += 1  # one bad log is reported; the others are still analysed, and the exit status says so
+            print(f"flipflap analyze: error: {exc}", file=sys.stderr)
+            continue
+        files.append(flight)
+        logs.append(log)
+        results.append(result)
+    if not results:
+        raise UsageError(f"none of the {failed} logs could be analysed (each said why above)")
     groups = perch_rates((group_of_log(log), r["metrics"]["perched"])
                          for r, log in zip(results, logs) if r["metrics"]["trial"])
     trials = [r for r in results if r["metrics"]["trial"]]
@@ -84,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                                    "perch_rate_ci95": [lo, hi],
                                    "groups": [{**g.group.to_json(), "perched": g.perched, "n": g.n,
                                                "perch_rate_ci95": list(g.ci95)} for g in groups]}), indent=1))
-        return 0
+        return 2 if failed else 0
     for r in results:
         seg, m = r["segmentation"], r["metrics"]
         if not m["trial"]:
@@ -119,4 +137,4 @@ def run(args: argparse.Namespace) -> int:
                 print(tail[2:])
         else:
             print(f"no trial in any of the {len(results)} logs")
-    return 0
+    return 2 if failed else 0

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from host_tools.analysis.compare import WINDOW_S, Comparison, Conditions, compare, conditions
 from host_tools.cli.flags import SIM_FLAGS, flag_error
-from host_tools.cli.log import flight_label, load_logs, trial_paths
+from host_tools.cli.log import about, flight_label, load_logs, trial_paths
 from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog, jsonable
@@ -116,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.wall) and lo <= args.wall <= hi):
         raise UsageError(f"--wall {args.wall:g}: outside {lo:g}..{hi:g} deg")
     flight_name, flight = _one(args.flight, args.ignore_crc)
-    cond = conditions(flight)
+    with about(flight_name):
+        cond = conditions(flight)
     if args.sim is not None:
         words, sim = _one(args.sim, args.ignore_crc)
     else:

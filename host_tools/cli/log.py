@@ -14,12 +14,13 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Sequence, Tuple, Union
+from contextlib import contextmanager
+from typing import Any, Iterator, Sequence, Tuple, Union
 
 import numpy as np
 
 from host_tools.cli.outdir import FORCE_HELP, new_file
-from host_tools.errors import UsageError
+from host_tools.errors import LogFormatError, UsageError
 from host_tools.analysis.segment import PHASE_EVENT_NAMES, Sig
 from host_tools.logs.flightlog import FlightLog, LazyColumns, jsonable
 from host_tools.logs.cfcsv import looks_like_csv, session_of, split_starts
@@ -114,6 +115,22 @@ def non_finite_warnings(log: FlightLog, where: str) -> list[str]:
                     out.append(f"{where}: {name} has {int(bad.sum())} non-finite samples "
                                f"(first {b.values[name][k]} at t = {b.t_s[k]:.3f} s)")
     return out
+
+
+@contextmanager
+def about(path: str) -> Iterator[None]:
+    """Errors raised while analysing a log name its file, not "log": the analysis never knows the path."""
+    try:
+        yield
+    except LogFormatError:
+        raise  # a reader's errors name the file and offset already
+    except UsageError as exc:
+        msg = str(exc)
+        if msg.startswith("log ("):  # "log (cfclient) has no signal ..." -> "FILE (cfclient) has no signal ..."
+            msg = path + msg[3:]
+        elif not msg.startswith(path):
+            msg = f"{path}: {msg}"
+        raise UsageError(msg) from None
 
 
 def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str, check_finite: bool = True) -> list[FlightLog]:

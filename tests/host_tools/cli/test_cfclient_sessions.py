@@ -77,3 +77,22 @@ def test_that_compare_on_a_folder_of_two_starts_asks_for_one(tmp_path, capsys):
     assert main(["compare", str(first[0].parent)]) == 2
     err = capsys.readouterr().err
     assert "holds 2 trials" in err and "Traceback" not in err
+
+
+def test_that_an_error_names_the_file_not_log(tmp_path, capsys):
+    p = tmp_path / "data_1901.csv"
+    p.write_text("Timestamp,motor.m1\n0,0\n10,0\n20,0\n")
+    assert main(["analyze", str(p)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{p} (cfclient) has no signal 'acc.x'" in err[0] and "log (" not in err[0]
+
+
+def test_that_one_bad_log_in_analyze_is_reported_and_the_others_still_run(tmp_path, capsys):
+    imu, state = _session(tmp_path / "good")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("Timestamp,motor.m1\n0,0\n10,0\n20,0\n")
+    assert main(["analyze", str(bad), str(imu.parent)]) == 2
+    got = capsys.readouterr()
+    assert "perched" in got.out
+    errors = [ln for ln in got.err.splitlines() if ": error: " in ln]
+    assert len(errors) == 1 and str(bad) in errors[0] and "Traceback" not in got.err
