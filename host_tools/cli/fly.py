@@ -149,7 +149,9 @@ def run(args: argparse.Namespace) -> int:
         got = getattr(exc, "trial_outcome", None)
         tail = f"; {got.summary()}; recording {out}" if got is not None else ""
         print(f"flipflap fly: error: {exc}{tail}", file=sys.stderr)
-        return 1
+        # Never connected (no Crazyradio, no answer) is bad input, 2; a link lost mid-trial keeps its
+        # recording and, like every trial that did not perch, exits 1.
+        return 1 if got is not None else 2
     except UsageError as exc:
         got = getattr(exc, "trial_outcome", None)
         if got is not None and got.not_restored:

@@ -96,6 +96,20 @@ def test_that_fly_refuses_an_arm_delay_not_below_the_duration_before_the_radio(t
     assert not (tmp_path / "r").exists()
 
 
+def test_that_fly_without_a_radio_exits_2_not_1_which_means_did_not_perch(tmp_path, capsys, monkeypatch):
+    from host_tools.cli import fly
+    from host_tools.radio.link import LinkError
+
+    def no_dongle(req, out):
+        raise LinkError(f"{req.uri}: Couldn't load link driver: Cannot find a Crazyradio Dongle")
+
+    monkeypatch.setattr(fly, "run_trial", no_dongle)  # as cflib reports a machine without one
+    argv = ["fly", "--uri", "radio://0/80/2M/E7E7E7E7E7", "--strategy", "flip-and-flap", "--pitch", "20",
+            "--thrust", "0.45", "--duration", "1.0", "--kd", "1.5", "-o", str(tmp_path / "r")]
+    assert main(argv) == 2
+    assert "Cannot find a Crazyradio Dongle" in _one_error(capsys)
+
+
 def test_that_sweep_refuses_an_out_folder_of_sim_recordings_unless_forced(tmp_path, capsys):
     out = tmp_path / "sim"
     assert main(["sim", "--strategy", "flip", "-o", str(out)]) == 0
