@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 from host_tools.cli.flags import SWEEP_FLAGS, add_vehicle_argument, flag_error
 from host_tools.errors import UsageError
 from host_tools.names import STRATEGIES
+from host_tools.plots.flight import AT_LEAST, BELOW
 from sim_harness.studies.envelope_plots import write_sweep_plots
 from sim_harness.studies.grid import SweepGrid
 from sim_harness.studies.scatter import Nominal, Scatter
@@ -177,7 +178,7 @@ def speed_cell(m: dict[str, Any]) -> str:
 
 
 TABLE_LEGEND = ("limits on the falling side of the perch rate (at and above the best tested speed); "
-                ">=: perched at the fastest tested speed, <: under target already at the slowest, "
+                f">=: {AT_LEAST}, <: {BELOW}, "
                 "not reached: no tested speed reaches the target, no fall: the rate does not fall "
                 "past the best speed; censored limits carry no interval")
 

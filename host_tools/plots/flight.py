@@ -383,10 +383,15 @@ def plot_success_vs_speed(
 COUNT_LABEL = "k/n in the rows under the curves: perched / trials per bin"
 
 
+#: What a censored speed limit means, in the words of the sweep's table key and the plots' legends.
+AT_LEAST = "perched at the fastest tested speed"
+BELOW = "under target already at the slowest"
+
+
 def censor_handles() -> list[Line2D]:
     """Legend entries for censored speed estimates (^ at least, v below), for plots that draw them."""
-    return [Line2D([], [], ls="none", marker="^", color="0.3", label="^ at least: every tested speed perched"),
-            Line2D([], [], ls="none", marker="v", color="0.3", label="v below the slowest tested speed")]
+    return [Line2D([], [], ls="none", marker="^", color="0.3", label=f"^ at least (>=): {AT_LEAST}"),
+            Line2D([], [], ls="none", marker="v", color="0.3", label=f"v below (<): {BELOW}")]
 
 
 def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog] | None = None, full: bool = False,

@@ -249,3 +249,14 @@ def test_that_a_simulations_flap_thrust_is_dashed_and_the_flights_is_not():
             inside = (xy[:, 0] > leg.x0) & (xy[:, 0] < leg.x1) & (xy[:, 1] > leg.y0) & (xy[:, 1] < leg.y1)
             assert not inside.any(), (ax.get_title(), line.get_label())  # no trace under a legend
     plt.close(fig)
+
+
+def test_that_the_censored_markers_legend_says_what_the_sweeps_table_key_says():
+    from host_tools.cli.sweep import TABLE_LEGEND
+    from host_tools.plots.flight import censor_handles
+
+    at_least, below = (h.get_label() for h in censor_handles())
+    assert at_least == "^ at least (>=): perched at the fastest tested speed"
+    assert below == "v below (<): under target already at the slowest"
+    for label in (at_least, below):
+        assert label.split(": ", 1)[1] in TABLE_LEGEND
