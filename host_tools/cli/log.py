@@ -65,8 +65,8 @@ def flight_label(flight: Flight) -> str:
 
 
 def trial_paths(paths: Sequence[str]) -> list[Flight]:
-    """Each path, with a folder that is not itself a log (a `sim -o` or `sweep` output) replaced by
-    the recordings inside it, sorted; a folder with neither stays, for read_log's one-line error.
+    """Each path, with a folder that is not itself a log (a `sim -o` or `sweep` output, cfclient's
+    logdata/) replaced by the recordings or cfclient session folders inside it, sorted; a folder with neither stays, for read_log's one-line error.
     cfclient CSV files of one logging session (host_tools.logs.cfcsv.session_of) are one flight,
     in the place of the first of them."""
     out: list[Flight] = []
@@ -77,6 +77,11 @@ def trial_paths(paths: Sequence[str]) -> list[Flight]:
             inside = sorted(str(c) for c in folder.iterdir() if is_recording(c))
             if inside:
                 out.extend(inside)
+                continue
+            # cfclient's logdata/ folder: one session folder per connect, each holding its flights
+            sessions = sorted(str(c) for c in folder.iterdir() if c.is_dir() and _holds_cfclient_csv(c))
+            if sessions:
+                out.extend(trial_paths(sessions))
                 continue
         if folder.is_dir() and not is_recording(folder) and _holds_cfclient_csv(folder):
             starts = split_starts([c for c in folder.glob("*.csv") if _is_cfclient_csv(c)])

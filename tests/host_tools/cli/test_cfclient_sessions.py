@@ -96,3 +96,12 @@ def test_that_one_bad_log_in_analyze_is_reported_and_the_others_still_run(tmp_pa
     assert "perched" in got.out
     errors = [ln for ln in got.err.splitlines() if ": error: " in ln]
     assert len(errors) == 1 and str(bad) in errors[0] and "Traceback" not in got.err
+
+
+def test_that_cfclients_logdata_folder_stands_for_the_sessions_inside_it(tmp_path, capsys):
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=2.0), record=True)
+    write_cfclient_session(res.log, tmp_path / "logdata")
+    write_cfclient_session(res.log, tmp_path / "logdata", start="20261224T10-00-10", later_ms=10_000)
+    assert main(["analyze", str(tmp_path / "logdata"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["n"] == 2 and doc["perched"] == 2
