@@ -217,7 +217,13 @@ def _styles(k: int) -> dict[str, Any]:
     same signal keeps its colour, and a flight never looks like a simulation."""
     if k >= SIM_K:
         return {"ls": "--", "alpha": 0.9}
-    return {} if k == 0 else {"ls": (":", "-.")[(k - 1) % 2], "alpha": 0.9}
+    return {} if k == 0 else {"ls": FLIGHT_DASHES[(k - 1) % len(FLIGHT_DASHES)], "alpha": 0.9}
+
+
+#: The other flights' line styles, each distinct from the rest and from the simulations' "--"
+#: (with two, the fourth flight looked like the second); a seventh flight repeats the second's.
+FLIGHT_DASHES: tuple[Any, ...] = (":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)), (0, (8, 2, 1, 2)),
+                                   (0, (3, 1, 1, 1, 1, 1, 1, 1)))
 
 
 def plot_angles(log: FlightLog, ax: Axes, seg: Segmentation, label: str, shift_s: float = 0.0, k: int = 0,

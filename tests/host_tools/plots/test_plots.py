@@ -260,3 +260,10 @@ def test_that_the_censored_markers_legend_says_what_the_sweeps_table_key_says():
     assert below == "v below (<): under target already at the slowest"
     for label in (at_least, below):
         assert label.split(": ", 1)[1] in TABLE_LEGEND
+
+
+def test_that_six_flights_and_a_simulation_each_get_a_line_style_of_their_own():
+    from host_tools.plots.flight import SIM_K, _styles
+
+    styles = [repr(_styles(k).get("ls", "-")) for k in range(7)] + [repr(_styles(SIM_K)["ls"])]
+    assert len(set(styles)) == len(styles)
