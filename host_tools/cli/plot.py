@@ -101,7 +101,9 @@ def _success_figure(args: argparse.Namespace):
         for row in read_trials(table):
             g = Group(str(row["strategy"]), math.nan, float(row["wall_alpha_deg"]))
             v, ok = curves.setdefault((table.parent.name or str(table.parent), g), ([], []))
-            v.append(float(row["v0_mps"]))
+            # The requested speed: the scattered v0 around it would split one nominal speed over two bins.
+            nominal = row.get("v_nominal_mps")
+            v.append(float(nominal) if nominal not in (None, "") else float(row["v0_mps"]))
             ok.append(row["outcome"] == "perched")
     files = trial_paths(logs_given)
     off_axis = 0
@@ -129,7 +131,12 @@ def _success_figure(args: argparse.Namespace):
     every = [x for v, _ in curves.values() for x in v]
     lo, hi = min(every), max(every)
     # One set of bins for every curve, so their points line up speed for speed.
-    edges = np.linspace(lo, hi, args.bins + 1) if hi > lo else np.array([lo - 0.05, hi + 0.05])
+    speeds = np.unique(np.round(every, 6))
+    if 1 < speeds.size <= args.bins:  # a few distinct speeds (nominal ones): one bin each, never split
+        mid = (speeds[1:] + speeds[:-1]) / 2
+        edges = np.concatenate(([speeds[0] - (mid[0] - speeds[0])], mid, [speeds[-1] + (speeds[-1] - mid[-1])]))
+    else:
+        edges = np.linspace(lo, hi, args.bins + 1) if hi > lo else np.array([lo - 0.05, hi + 0.05])
     fig, ax = plt.subplots(figsize=(8, 5.5), constrained_layout=True)
     sources = {src for src, _ in curves}
     for (src, g), (v, ok) in sorted(curves.items(), key=lambda kv: (kv[0][0], kv[0][1].strategy, kv[0][1].wall_deg)):

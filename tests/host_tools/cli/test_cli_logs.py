@@ -312,6 +312,9 @@ def test_that_success_plots_draw_one_curve_per_strategy_and_overlay_two_sweeps(t
     assert _legend_texts(figs[0]) == [
         "default: flip, wall 0 deg, 4 trials (95 % Wilson)", "default: flip-and-flap, wall 0 deg, 4 trials (95 % Wilson)",
         "tuned: flip, wall 0 deg, 4 trials (95 % Wilson)", "tuned: flip-and-flap, wall 0 deg, 4 trials (95 % Wilson)"]
+    # Binned by the nominal speeds, one bin each: the scattered v0 around 1 and 2 m/s never splits one.
+    counts = sorted({t.get_text() for t in figs[0].axes[0].texts if "/" in t.get_text()})
+    assert counts and all(t.endswith("/2") for t in counts), counts
     plt.close("all")
 
 
