@@ -171,9 +171,12 @@ def animation_figure(tracks: Sequence[Track], align: bool = True) -> tuple[Figur
     return fig, panels
 
 
-def _subtitle(fig: Figure, slow: float) -> None:
+def _subtitle(fig: Figure, slow: float, unlogged_share: float = 0.0) -> None:
+    """unlogged_share: the fraction of the panels whose foot is not logged (flight logs)."""
     speed = "real time" if slow == 1.0 else f"{slow:g}x slower than real time"
-    fig.suptitle(f"foot filled = held; thrust arrows {ARROW_M_PER_N * 100:.0f} cm/N; {speed}", fontsize=9,
+    foot = ("foot filled = held" if unlogged_share == 0 else "foot grey = not logged" if unlogged_share == 1
+            else "foot filled = held, grey = not logged")
+    fig.suptitle(f"{foot}; thrust arrows {ARROW_M_PER_N * 100:.0f} cm/N; {speed}", fontsize=9,
                  x=0.02, ha="left", y=0.995)
 
 
@@ -190,7 +193,7 @@ def write_animation(tracks: Sequence[Track], out: str | Path, fps: float = FPS, 
     slow = check_slow(slow)
     times = frame_times(tracks, fps, slow, align)
     fig, panels = animation_figure(tracks, align)
-    _subtitle(fig, slow)
+    _subtitle(fig, slow, sum(tr.kind != "chain" for tr in tracks) / len(tracks))
     try:
         make_parent(path)  # created when missing, as plot, sim and sweep do
         with writing(path):

@@ -35,6 +35,8 @@ WALL_COLOR = "#555555"
 BODY_COLOR = "#2b6cb0"
 LEG_COLOR = "#222222"
 HELD_COLOR = "#c53030"
+#: The foot of a track whose log does not say whether it holds.
+UNLOGGED_COLOR = "#bbbbbb"
 THRUST_COLOR = "#dd6b20"
 ROTOR_COLOR = "#1a202c"
 
@@ -108,10 +110,11 @@ class ChainArtist:
     def artists(self) -> list:
         return [self.body, self.body_fill, self.leg, self.foot, self.rotors, self.com, self.thrust]
 
-    def update(self, com_m: Sequence[float], pitch_rad: float, legs_m: np.ndarray, held: bool,
+    def update(self, com_m: Sequence[float], pitch_rad: float, legs_m: np.ndarray, held: bool | None,
                thrust_N: Sequence[float] | None = None) -> list:
         """Move to one pose: CoM [m], pitch [rad], leg points (k, 2) [m] from the mount to the foot
-        tip, the foot held or free, (front, rear) pair thrust [N] (None: no arrows)."""
+        tip, the foot held or free (None: not logged, drawn grey), (front, rear) pair thrust [N]
+        (None: no arrows)."""
         com = np.asarray(com_m, dtype=float)
         outline = _body_outline(self.geometry, com, pitch_rad)
         self.body.set_data(outline[:, 0], outline[:, 1])
@@ -119,8 +122,8 @@ class ChainArtist:
         legs = np.asarray(legs_m, dtype=float)
         self.leg.set_data(legs[:, 0], legs[:, 1])
         self.foot.set_data([legs[-1, 0]], [legs[-1, 1]])
-        self.foot.set_markerfacecolor(HELD_COLOR if held else "white")
-        self.foot.set_markeredgecolor(HELD_COLOR if held else LEG_COLOR)
+        self.foot.set_markerfacecolor(UNLOGGED_COLOR if held is None else HELD_COLOR if held else "white")
+        self.foot.set_markeredgecolor(UNLOGGED_COLOR if held is None else HELD_COLOR if held else LEG_COLOR)
         c, s = math.cos(pitch_rad), math.sin(pitch_rad)
         xb, zb = np.array([c, s]), np.array([-s, c])
         top = max(z for _, z in self.geometry.body_corners_m)
@@ -140,7 +143,9 @@ class ChainArtist:
 
     def show(self, tr: Track, k: int) -> list:
         """Move to sample k of a track."""
-        return self.update(tr.com_m[k], float(tr.pitch_rad[k]), tr.legs_m[k], bool(tr.held[k]),
+        # A flight log's track assumes the foot's hold from its phases: never drawn as if logged.
+        held = bool(tr.held[k]) if tr.kind == "chain" else None
+        return self.update(tr.com_m[k], float(tr.pitch_rad[k]), tr.legs_m[k], held,
                            tr.thrust_N[k] if tr.thrust_N is not None else None)
 
 

@@ -93,3 +93,21 @@ def test_that_a_simulated_foot_held_again_after_the_detachment_is_captioned_a_re
     caught = dataclasses.replace(tr, held=np.ones_like(tr.held))  # the foot caught the wall again there
     assert caption_text(caught, k).endswith("foot caught again")
     assert "foot held" in caption_text(caught, tr.index(tr.contact_t_s + 0.01))
+
+
+def test_that_a_flight_logs_foot_is_drawn_grey_never_as_held():
+    import matplotlib.pyplot as plt
+
+    from host_tools.plots.animation import animation_figure
+    from host_tools.plots.poses import HELD_COLOR, UNLOGGED_COLOR
+
+    tr = track_from_log(synthetic_trial(with_app=False), label="flight")
+    assert tr.held.any()  # the track assumes a hold from the phases
+    fig, panels = animation_figure([tr])
+    try:
+        for k in range(0, tr.t_s.size, 100):
+            panels[0].chain.show(tr, k)
+            assert panels[0].chain.foot.get_markerfacecolor() not in (HELD_COLOR, "white")
+            assert panels[0].chain.foot.get_markeredgecolor() == UNLOGGED_COLOR
+    finally:
+        plt.close(fig)
