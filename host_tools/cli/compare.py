@@ -19,7 +19,7 @@ from pathlib import Path
 
 from host_tools.analysis.compare import WINDOW_S, Comparison, Conditions, compare, conditions
 from host_tools.cli.flags import SIM_FLAGS, flag_error
-from host_tools.cli.log import flight_label, load_logs, trial_paths
+from host_tools.cli.log import about, flight_label, load_logs, trial_paths
 from host_tools.cli.outdir import FORCE_HELP, new_file
 from host_tools.errors import UsageError
 from host_tools.logs.flightlog import FlightLog, jsonable
@@ -88,7 +88,8 @@ def _fmt(x: float | None, unit: str, digits: int = 3) -> str:
 
 def print_text(flight: str, sim_words: str, c: Comparison) -> None:
     print(f"flight: {flight}: {c.flight_outcome}")
-    print(f"sim:    {sim_words}: {c.sim_outcome}")
+    seen = "" if c.sim_outcome_as_logged == c.sim_outcome else f" (a log shows: {c.sim_outcome_as_logged})"
+    print(f"sim:    {sim_words}: {c.sim_outcome}{seen}")
     print("phase start from each impact  flight       sim          flight - sim")
     for phase, v in c.phase_from_impact_s.items():
         print(f"  {phase:<28} {_fmt(v['flight'], 's'):<12} {_fmt(v['sim'], 's'):<12} {_fmt(v['error'], 's')}")
@@ -113,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.wall) and lo <= args.wall <= hi):
         raise UsageError(f"--wall {args.wall:g}: outside {lo:g}..{hi:g} deg")
     flight_name, flight = _one(args.flight, args.ignore_crc)
-    cond = conditions(flight)
+    with about(flight_name):
+        cond = conditions(flight)
     if args.sim is not None:
         words, sim = _one(args.sim, args.ignore_crc)
     else:

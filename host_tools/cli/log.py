@@ -14,15 +14,16 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Sequence, Tuple, Union
+from contextlib import contextmanager
+from typing import Any, Iterator, Sequence, Tuple, Union
 
 import numpy as np
 
 from host_tools.cli.outdir import FORCE_HELP, new_file
-from host_tools.errors import UsageError
+from host_tools.errors import LogFormatError, UsageError
 from host_tools.analysis.segment import PHASE_EVENT_NAMES, Sig
 from host_tools.logs.flightlog import FlightLog, LazyColumns, jsonable
-from host_tools.logs.cfcsv import looks_like_csv, session_of
+from host_tools.logs.cfcsv import looks_like_csv, session_of, split_starts
 from host_tools.logs.logio import detect_format, read_log, write_csv, write_npz
 from host_tools.logs.recording import is_recording
 from host_tools.names import PHASES
@@ -39,16 +40,17 @@ def _field_text(event: str, key: str, value: Any) -> str:
     return str(value)
 
 
+def _is_cfclient_csv(path: Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return looks_like_csv(f.read(64))
+    except OSError:
+        return True  # read_log names the problem
+
+
 def _holds_cfclient_csv(folder: Path) -> bool:
     """A sweep's trials.csv beside `sim -o` recordings is not a log: only cfclient CSVs count."""
-    for p in folder.glob("*.csv"):
-        try:
-            with open(p, "rb") as f:
-                if looks_like_csv(f.read(64)):
-                    return True
-        except OSError:
-            return True  # read_log names the problem
-    return False
+    return any(_is_cfclient_csv(p) for p in folder.glob("*.csv"))
 
 
 #: One flight: a path, or the cfclient block files of one logging session.
@@ -63,8 +65,8 @@ def flight_label(flight: Flight) -> str:
 
 
 def trial_paths(paths: Sequence[str]) -> list[Flight]:
-    """Each path, with a folder that is not itself a log (a `sim -o` or `sweep` output) replaced by
-    the recordings inside it, sorted; a folder with neither stays, for read_log's one-line error.
+    """Each path, with a folder that is not itself a log (a `sim -o` or `sweep` output, cfclient's
+    logdata/) replaced by the recordings or cfclient session folders inside it, sorted; a folder with neither stays, for read_log's one-line error.
     cfclient CSV files of one logging session (host_tools.logs.cfcsv.session_of) are one flight,
     in the place of the first of them."""
     out: list[Flight] = []
@@ -75,6 +77,16 @@ def trial_paths(paths: Sequence[str]) -> list[Flight]:
             inside = sorted(str(c) for c in folder.iterdir() if is_recording(c))
             if inside:
                 out.extend(inside)
+                continue
+            # cfclient's logdata/ folder: one session folder per connect, each holding its flights
+            sessions = sorted(str(c) for c in folder.iterdir() if c.is_dir() and _holds_cfclient_csv(c))
+            if sessions:
+                out.extend(trial_paths(sessions))
+                continue
+        if folder.is_dir() and not is_recording(folder) and _holds_cfclient_csv(folder):
+            starts = split_starts([c for c in folder.glob("*.csv") if _is_cfclient_csv(c)])
+            if len(starts) > 1:  # logging stopped and started again in one session: one flight per start
+                out.extend(str(g[0]) if len(g) == 1 else tuple(str(c) for c in g) for g in starts)
                 continue
         key = session_of(folder) if folder.is_file() and detect_format(folder) == "cfclient" else None
         if key is None:
@@ -110,15 +122,37 @@ def non_finite_warnings(log: FlightLog, where: str) -> list[str]:
     return out
 
 
+@contextmanager
+def about(path: str) -> Iterator[None]:
+    """Errors raised while analysing a log name its file, not "log": the analysis never knows the path."""
+    try:
+        yield
+    except LogFormatError:
+        raise  # a reader's errors name the file and offset already
+    except UsageError as exc:
+        msg = str(exc)
+        if msg.startswith("log ("):  # "log (cfclient) has no signal ..." -> "FILE (cfclient) has no signal ..."
+            msg = path + msg[3:]
+        elif not msg.startswith(path):
+            msg = f"{path}: {msg}"
+        raise UsageError(msg) from None
+
+
 def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str, check_finite: bool = True) -> list[FlightLog]:
     """Read each flight, printing its reader's warnings to stderr once. check_finite: also warn of NaN
-    or inf in the analysed signals of a uSD log (decoding them: `log info` does not)."""
+    or inf in the analysed signals of a uSD log (decoding them: `log info` does not), and mend them
+    (FlightLog.with_finite) for the analysis; `log convert` keeps what was logged."""
     logs = []
     for p in paths:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             log = read_log(list(p) if isinstance(p, tuple) else p, ignore_crc=ignore_crc)
         found = log.warnings + (non_finite_warnings(log, flight_label(p)) if check_finite else [])
+        if check_finite:
+            log, mended = log.with_finite(ANALYSED)
+            if mended:
+                found.append(f"{flight_label(p)}: the non-finite samples of {', '.join(mended)} are read as the "
+                             "line between their neighbours (one NaN would make every integral and maximum NaN)")
         for w in found:
             print(f"{prog}: warning: {w}", file=sys.stderr)
         logs.append(log)

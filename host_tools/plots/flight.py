@@ -217,7 +217,13 @@ def _styles(k: int) -> dict[str, Any]:
     same signal keeps its colour, and a flight never looks like a simulation."""
     if k >= SIM_K:
         return {"ls": "--", "alpha": 0.9}
-    return {} if k == 0 else {"ls": (":", "-.")[(k - 1) % 2], "alpha": 0.9}
+    return {} if k == 0 else {"ls": FLIGHT_DASHES[(k - 1) % len(FLIGHT_DASHES)], "alpha": 0.9}
+
+
+#: The other flights' line styles, each distinct from the rest and from the simulations' "--"
+#: (with two, the fourth flight looked like the second); a seventh flight repeats the second's.
+FLIGHT_DASHES: tuple[Any, ...] = (":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)), (0, (8, 2, 1, 2)),
+                                   (0, (3, 1, 1, 1, 1, 1, 1, 1)))
 
 
 def plot_angles(log: FlightLog, ax: Axes, seg: Segmentation, label: str, shift_s: float = 0.0, k: int = 0,
@@ -383,10 +389,15 @@ def plot_success_vs_speed(
 COUNT_LABEL = "k/n in the rows under the curves: perched / trials per bin"
 
 
+#: What a censored speed limit means, in the words of the sweep's table key and the plots' legends.
+AT_LEAST = "perched at the fastest tested speed"
+BELOW = "under target already at the slowest"
+
+
 def censor_handles() -> list[Line2D]:
     """Legend entries for censored speed estimates (^ at least, v below), for plots that draw them."""
-    return [Line2D([], [], ls="none", marker="^", color="0.3", label="^ at least: every tested speed perched"),
-            Line2D([], [], ls="none", marker="v", color="0.3", label="v below the slowest tested speed")]
+    return [Line2D([], [], ls="none", marker="^", color="0.3", label=f"^ at least (>=): {AT_LEAST}"),
+            Line2D([], [], ls="none", marker="v", color="0.3", label=f"v below (<): {BELOW}")]
 
 
 def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog] | None = None, full: bool = False,

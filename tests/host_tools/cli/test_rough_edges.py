@@ -96,6 +96,20 @@ def test_that_fly_refuses_an_arm_delay_not_below_the_duration_before_the_radio(t
     assert not (tmp_path / "r").exists()
 
 
+def test_that_fly_without_a_radio_exits_2_not_1_which_means_did_not_perch(tmp_path, capsys, monkeypatch):
+    from host_tools.cli import fly
+    from host_tools.radio.link import LinkError
+
+    def no_dongle(req, out):
+        raise LinkError(f"{req.uri}: Couldn't load link driver: Cannot find a Crazyradio Dongle")
+
+    monkeypatch.setattr(fly, "run_trial", no_dongle)  # as cflib reports a machine without one
+    argv = ["fly", "--uri", "radio://0/80/2M/E7E7E7E7E7", "--strategy", "flip-and-flap", "--pitch", "20",
+            "--thrust", "0.45", "--duration", "1.0", "--kd", "1.5", "-o", str(tmp_path / "r")]
+    assert main(argv) == 2
+    assert "Cannot find a Crazyradio Dongle" in _one_error(capsys)
+
+
 def test_that_sweep_refuses_an_out_folder_of_sim_recordings_unless_forced(tmp_path, capsys):
     out = tmp_path / "sim"
     assert main(["sim", "--strategy", "flip", "-o", str(out)]) == 0
@@ -131,6 +145,8 @@ def test_that_nan_samples_in_a_usd_log_are_warned_about_by_analyze(tmp_path, cap
     p.write_bytes(encode_usd(types, recs))
     assert main(["analyze", str(p)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"flipflap analyze: warning: {p}: acc.x has 2 non-finite samples (first nan at t = 0.050 s)"]
+    assert err == [f"flipflap analyze: warning: {p}: acc.x has 2 non-finite samples (first nan at t = 0.050 s)",
+                   f"flipflap analyze: warning: {p}: the non-finite samples of acc.x are read as the line between "
+                   "their neighbours (one NaN would make every integral and maximum NaN)"]
     assert main(["log", "info", str(p)]) == 0  # reads nothing it does not show: no decoding, no warning
     assert capsys.readouterr().err == ""
