@@ -153,7 +153,7 @@ def plot_max_speed(ax: Any, envelopes: Sequence[CaseEnvelope], target: float = 0
         handles.append(Line2D([], [], ls="none", marker="x", color="0.3",
                               label="x no speed: not reached, no fall or no fit (see the success plot)"))
     if shown_band:
-        handles.append(Line2D([], [], color="tab:red", alpha=0.35, linewidth=6, label="target band (issue 21)"))
+        handles.append(Line2D([], [], color="tab:red", alpha=0.35, linewidth=6, label="target band around the experiments"))
     if shown_paper:
         handles.append(Line2D([], [], ls="none", marker="*", color="tab:red", markersize=12,
                               label="paper, experiments (Sec. V)"))

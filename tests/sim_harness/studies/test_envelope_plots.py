@@ -51,7 +51,7 @@ def test_that_the_max_speed_plot_shows_the_paper_beside_each_case(rows: list[dic
     # Each case's target band is drawn as its span, containing the paper's limit.
     from sim_harness.studies.envelope_plots import PAPER_MAX_SPEED_MPS, TARGET_BAND_MPS
 
-    assert "target band (issue 21)" in labels
+    assert "target band around the experiments" in labels
     spans = sorted(tuple(sorted(line.get_ydata())) for line in ax.get_lines() if line.get_linewidth() == 6)
     assert spans == sorted(TARGET_BAND_MPS.values())
     for key, (lo, hi) in TARGET_BAND_MPS.items():
