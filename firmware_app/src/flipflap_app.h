@@ -79,8 +79,8 @@
  * default gains rebuild it with a time constant near the rate loop's
  * Kp/Ki = 0.5 s (tests/firmware/test_prefeed_trim.py): after 300 ms the
  * approach still showed 0.42 deg of the trim's error per 1000 units of trim
- * (a reset at START: 0.39), after 1 s 0.08 (spin-up 50 ms; 0.29 against 0.97
- * at 180 ms). The cost: 1 s of attitude-mode hover at the measured hover
+ * (a reset at START: 0.39), after 1 s 0.08 (with a 50 ms spin-up; 0.29 against
+ * 0.97 at 180 ms). The cost: 1 s of attitude-mode hover at the measured hover
  * thrust, a height drift of g t^2 / 2 x the thrust's error (0.1 m at 2 %).
  */
 #define FLIPFLAP_APP_PREFEED_MS 1000u

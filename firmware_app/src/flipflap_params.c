@@ -15,8 +15,8 @@
 #include "flipflap_params.h"
 
 /*
- * The app's default approach: at most 1.5 s, not the core's 4 s (the sim's
- * long runs keep that). At the default 30 deg the approach accelerates at up to
+ * The app's default approach: at most 1.5 s, the core's default too (one value
+ * for the sim and the vehicle). At the default 30 deg the approach accelerates at up to
  * g tan 30 deg = 5.7 m/s^2: the paper's 2.4 m to the vertical wall take
  * sqrt(2 x 2.4 / 5.7) = 0.92 s without drag, so 1.5 s leaves room for drag and
  * a slow start while a missed wall ends after at most 1.5 s, not many metres on.
