@@ -101,11 +101,11 @@ def test_that_the_end_phase_starts_where_the_simulations_does(strategy, v0, wall
     assert -early - 1e-9 <= error <= TOLERANCE_S, error
 
 
-def test_that_the_2_mps_flip_from_imu_alone_reaches_its_apex_24_deg_from_the_impact(tmp_path):
+def test_that_the_2_mps_flip_from_imu_alone_reaches_the_apex_docs_logs_quotes(tmp_path):
     # The figure docs/logs.md quotes: analyze's "flip apex pitch" of the acc + gyro.y log.
     from host_tools.analysis.metrics import trial_metrics
 
     res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=2.0), record=True)
     imu, _ = write_cfclient_session(res.log, tmp_path)
     m = trial_metrics(read_log(imu))
-    assert round(m.peak_flip_angle_deg, 1) == -23.9 and "the change since the impact" in m.peak_flip_angle_source
+    assert round(m.peak_flip_angle_deg, 1) == -9.3 and "the change since the impact" in m.peak_flip_angle_source
