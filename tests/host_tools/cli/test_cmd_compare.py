@@ -79,8 +79,8 @@ def test_that_rerun_options_beside_a_given_sim_are_refused(tmp_path, capsys):
 
 
 def test_that_an_over_rotated_sim_is_compared_in_the_logs_vocabulary(tmp_path, capsys):
-    # At 3 m/s the model's body hits the wall above the foot; the log of that trial shows a fall.
-    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=3.0), record=True)
+    # At 4 m/s the model's body hits the wall above the foot; the log of that trial shows a fall.
+    res = run_trial(TrialConfig(strategy="flip-and-flap", v0_mps=4.0), record=True)
     assert res.outcome == "over_rotated"
     flight = str(write_cfclient_session(res.log, tmp_path / "flight")[0].parent)
     sim = tmp_path / "sim"
