@@ -286,11 +286,13 @@ def plot_imu(log: FlightLog, ax_acc: Axes | None = None, ax_gyro: Axes | None = 
 
 
 def _one_entry(lines: list, label: str, style: dict[str, Any]) -> None:
-    """Another log's signals keep their colours; the legend names the log once, by its line style."""
+    """Another log's signals keep their colours and take its line style; the panel's legend names
+    the signals once (their colours), and the figure's legend names each log by that line style
+    (its angle trace): a long log name per panel ran past the figure's edges."""
+    del style  # named once, in the figure's legend; the trace keeps the log's name as its gid
     for line in lines:
         line.set_label("_nolegend_")
-    if lines:  # a grey proxy: the entry stands for every signal of that log, not one of them
-        lines[0].axes.plot([], [], color="0.3", label=f"{label} (every signal)", **style)
+        line.set_gid(label)
 
 
 def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None = None, shift_s: float = 0.0,
@@ -446,7 +448,8 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
     # beside it (where it would take the width of every panel).
     angle_handles = [h for h in axes[0].get_lines() if not h.get_label().startswith("_")]
     fig.legend(handles=angle_handles + phases, loc="outside lower center", ncol=2, fontsize=8,
-               title=f"angles; shaded: phases of {names_[0]} ({segs[0].method})", title_fontsize=8)
+               title=f"angles (each log's line style is its style in every panel); shaded: phases of "
+                     f"{names_[0]} ({segs[0].method})", title_fontsize=8)
     for a in axes[:-1]:
         a.set_xlabel("")
     axes[-1].set_xlabel(TIME_LABEL + (f"; impact of {names_[0]} at {t_ref:.3f} s" if t_ref is not None else ""))

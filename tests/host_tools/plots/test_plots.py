@@ -28,7 +28,9 @@ def _shifted(log: FlightLog, dt_s: float, source: str = "sim", meta: dict | None
 
 
 def _labels(ax) -> list[str]:
-    return [line.get_label() for line in ax.get_lines()]
+    """What names each trace: its legend label, or the log's name it carries (another log's traces
+    in the IMU and motor panels are named once, in the figure's legend, by their line style)."""
+    return [line.get_label() if line.get_gid() is None else line.get_gid() for line in ax.get_lines()]
 
 
 @pytest.fixture(autouse=True)
@@ -125,6 +127,20 @@ def test_that_no_legend_sits_beside_the_panels():
         if leg is not None:
             inner, box = leg.get_window_extent(), ax.get_window_extent()
             assert inner.x0 >= box.x0 - 1 and inner.x1 <= box.x1 + 1
+
+
+def test_that_long_log_names_keep_every_panel_legend_inside_its_panel_naming_signals_only():
+    # cfclient session names are long: one entry per log and panel ran past the figure's edges
+    names = [f"v{v}_w0_flip-and-flap/20261224T04-30-00" for v in ("0.5", "1", "2", "3")]
+    fig = trial_figure([synthetic_trial()] * 4, labels=names)
+    fig.canvas.draw()
+    for ax in fig.axes[1:4]:
+        leg = ax.get_legend()
+        inner, box = leg.get_window_extent(), ax.get_window_extent()
+        assert inner.x0 >= box.x0 - 1 and inner.x1 <= box.x1 + 1, ax.get_title()
+        assert not any(n in t.get_text() for t in leg.get_texts() for n in names), ax.get_title()
+    figure_legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
+    assert all(n in figure_legend for n in names)
 
 
 def test_that_a_tumbling_angle_is_cut_at_the_view_and_says_so():
