@@ -16,8 +16,8 @@ import json
 import sys
 from typing import Any
 
-from host_tools.cli.log import about, flight_label, load_logs, trial_paths
-from host_tools.errors import UsageError
+from host_tools.cli.log import flight_label, load_logs, trial_paths
+from host_tools.errors import UsageError, about
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.analysis.metrics import trial_metrics
 from host_tools.analysis.segment import segment

@@ -19,9 +19,9 @@ from pathlib import Path
 
 from host_tools.analysis.compare import WINDOW_S, Comparison, Conditions, compare, conditions
 from host_tools.cli.flags import SIM_FLAGS, flag_error
-from host_tools.cli.log import about, flight_label, load_logs, trial_paths
+from host_tools.cli.log import flight_label, load_logs, trial_paths
 from host_tools.cli.outdir import FORCE_HELP, new_file
-from host_tools.errors import UsageError
+from host_tools.errors import UsageError, about
 from host_tools.logs.flightlog import FlightLog, jsonable
 from host_tools.names import STRATEGIES
 from host_tools.plots.flight import FORMATS, save_figure, trial_figure

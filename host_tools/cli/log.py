@@ -14,8 +14,7 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from contextlib import contextmanager
-from typing import Any, Iterator, Sequence, Tuple, Union
+from typing import Any, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -120,22 +119,6 @@ def non_finite_warnings(log: FlightLog, where: str) -> list[str]:
                     out.append(f"{where}: {name} has {int(bad.sum())} non-finite samples "
                                f"(first {b.values[name][k]} at t = {b.t_s[k]:.3f} s)")
     return out
-
-
-@contextmanager
-def about(path: str) -> Iterator[None]:
-    """Errors raised while analysing a log name its file, not "log": the analysis never knows the path."""
-    try:
-        yield
-    except LogFormatError:
-        raise  # a reader's errors name the file and offset already
-    except UsageError as exc:
-        msg = str(exc)
-        if msg.startswith("log ("):  # "log (cfclient) has no signal ..." -> "FILE (cfclient) has no signal ..."
-            msg = path + msg[3:]
-        elif not msg.startswith(path):
-            msg = f"{path}: {msg}"
-        raise UsageError(msg) from None
 
 
 def load_logs(paths: Sequence[Flight], ignore_crc: bool, prog: str, check_finite: bool = True) -> list[FlightLog]:

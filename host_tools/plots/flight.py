@@ -29,7 +29,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from host_tools import names  # noqa: E402
-from host_tools.errors import UsageError  # noqa: E402
+from host_tools.errors import UsageError, about  # noqa: E402
 from host_tools.logs.flightlog import FlightLog  # noqa: E402
 from host_tools.plots.output import make_parent, writing  # noqa: E402
 from host_tools.analysis.metrics import (  # noqa: E402
@@ -420,7 +420,10 @@ def trial_figure(logs: Sequence[FlightLog], sim: FlightLog | Sequence[FlightLog]
     sim_names = [sim_label] if isinstance(sim_label, str) else list(sim_label or [])
     sim_names += [_label(s) for s in sims[len(sim_names):]]
     entries = list(zip(logs, names_)) + [(s, f"simulation {n}") for s, n in zip(sims, sim_names)]
-    segs = [segment(log) for log, _ in entries]
+    segs = []
+    for log, name in entries:
+        with about(name):  # a log's own problem names its trace, not "log"
+            segs.append(segment(log))
     t_ref = segs[0].impact_t_s
     for (_, name), sg in list(zip(entries, segs))[len(logs):]:
         if t_ref is None or sg.impact_t_s is None:

@@ -150,3 +150,11 @@ def test_that_nan_samples_in_a_usd_log_are_warned_about_by_analyze(tmp_path, cap
                    "their neighbours (one NaN would make every integral and maximum NaN)"]
     assert main(["log", "info", str(p)]) == 0  # reads nothing it does not show: no decoding, no warning
     assert capsys.readouterr().err == ""
+
+
+def test_that_plot_names_the_file_whose_log_cannot_be_segmented(tmp_path, capsys):
+    p = tmp_path / "motors-only.csv"
+    p.write_text("Timestamp,motor.m1,motor.m2\n" + "".join(f"{10 * i},{1000 * i},{1000 * i}\n" for i in range(50)))
+    assert main(["plot", str(p), "-o", str(tmp_path / "p.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("flipflap plot: error: motors-only.csv (cfclient) has no signal 'acc.x'"), err
