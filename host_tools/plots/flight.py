@@ -280,9 +280,15 @@ def plot_imu(log: FlightLog, ax_acc: Axes | None = None, ax_gyro: Axes | None = 
         a.set_xlabel(TIME_LABEL)
         a.set_title(title)
         a.grid(True, alpha=0.3)
-        if a.lines:
+        if _named(a):
             a.legend(**PANEL_LEGEND)
     return h
+
+
+def _named(ax: Axes) -> bool:
+    """Whether any trace of the panel has a legend label (another log's traces are named only in
+    the figure's legend, so a panel may hold none)."""
+    return any(not line.get_label().startswith("_") for line in ax.get_lines())
 
 
 def _one_entry(lines: list, label: str, style: dict[str, Any]) -> None:
@@ -320,7 +326,7 @@ def plot_motors(log: FlightLog, ax: Axes | None = None, seg: Segmentation | None
     ax.set_xlabel(TIME_LABEL)
     ax.set_title("Motors")
     ax.grid(True, alpha=0.3)
-    if ax.get_lines():
+    if _named(ax):
         ax.legend(**PANEL_LEGEND)
     return h
 
