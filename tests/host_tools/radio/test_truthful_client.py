@@ -3,6 +3,8 @@ reordered rows and the restore's order, each against the fake Crazyflie."""
 
 from __future__ import annotations
 
+import re
+
 import errno
 import json
 import os
@@ -179,7 +181,9 @@ def test_that_a_refused_param_is_named_by_the_apps_reason_and_the_rolled_back_on
     with pytest.raises(UsageError) as err:
         run_trial(request(fake), tmp_path / "rec")
     text = str(err.value)
-    assert text.startswith("the app refused the params: flipflap.pitch = 25.000 refused (range 0..20")
+    # The app's console line quotes the value its check saw: the written 25, or (when its 10 ms tick
+    # has already put the set back under load) the restored 30; either way the reason and range.
+    assert re.match(r"the app refused the params: flipflap\.pitch = (25|30)\.000 refused \(range 0\.\.20", text), text
     assert "param flipflap.pitch: wrote 25, the vehicle holds 30" in text
     assert "put back with it (the app rolls the whole set back): " in text
     rolled = text.split("put back with it (the app rolls the whole set back): ")[1].split(", ")
